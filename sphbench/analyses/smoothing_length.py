@@ -1,0 +1,284 @@
+"""Paper §3.2: the 1-D piston at 41 smoothing lengths (Table 2, Figs. 4-6), and its claims.
+
+Per case (at the scene's end time, 0.2 ms): the plateau p_high (mean gauge pressure of the ten
+points nearest the piston, as the paper does), the Eq. 18 wave speed gamma p0 v0 / (p_high - p0),
+the front speed from the half-plateau crossing, the relative L2 / Linf errors against the exact
+step on the method's own points, beside the run's wall time. The report overlays the Eq. 18
+speed that the linear dispersion relation of the discrete SPH operator predicts on the lattice
+(sphbench.dispersion, computed from the kernel, no fitting) and states each claim of the paper
+beside what was measured.
+"""
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .. import dispersion, metrics  # noqa: E402
+from ..methods import exact  # noqa: E402
+from ..report import markdown_table, save_figure, write_table, write_text  # noqa: E402
+
+FULL, BG = "sph-full-pressure", "sph-background-subtracted"
+PROFILE_H = (1.0e-3, 1.5e-3, 3.8e-3)     # the paper's Fig. 4
+
+
+def _profile(result, scene):
+    """Points and gauge pressure of the fluid at the last snapshot, sorted along x."""
+    snap = result.snapshot_at(scene.t_end)
+    x = snap.x[:, 0]
+    p = snap.p
+    if "kind" in snap.extra:
+        fluid = snap.extra["kind"] == 0
+        x, p = x[fluid], p[fluid]
+    order = np.argsort(x)
+    return snap.t, x[order], p[order]
+
+
+def case_metrics(case, result, study):
+    scene = case.scene
+    med = scene.medium
+    piston = scene.pistons[0]
+    plateau = med.impedance * piston.v0
+    t, x, p = _profile(result, scene)
+    p_ex = exact.piston_pressure(x[:, None], t, scene)
+    p_high = metrics.plateau_mean(x, p, n=10)
+    c18 = metrics.wave_speed_eq18(p_high, med.gamma, med.p0, piston.v0)
+    x_wall = scene.lower[0] + piston.displacement(t)
+    c_front = metrics.front_speed(x, p, t, level=0.5 * plateau, x0=x_wall)
+    out = {
+        "h_mm": case.settings["h"] * 1e3 if case.method == "sph" else math.nan,
+        "h_over_s": (case.settings["h"] / case.settings["spacing"]
+                     if case.method == "sph" else math.nan),
+        "p_high_Pa": p_high,
+        "p_high_rel_error": p_high / plateau - 1.0,
+        "wave_speed_m_s": c18,
+        "wave_speed_rel_error": c18 / med.c - 1.0,
+        "front_speed_m_s": c_front,
+        "front_speed_rel_error": c_front / med.c - 1.0,
+        "l2_rel_error": metrics.rel_l2(p, p_ex),
+        "linf_rel_error": metrics.rel_linf(p, p_ex),
+    }
+    if case.method == "sph":
+        form = "background-subtracted" if case.settings["background_pressure"] else "full"
+        pred = dispersion.eq18_speed_prediction(case.settings["kernel"], out["h_over_s"], form,
+                                                med)
+        out["predicted_wave_speed_rel_error"] = pred / med.c - 1.0
+    return out
+
+
+# ---------------------------------------------------------------- figures
+def _find(table, results, series, h=None):
+    rows = table[(table.series == series) & (table.status == "ok")]
+    if h is not None:
+        rows = rows[np.isclose(rows["h_mm"], h * 1e3, rtol=0, atol=1e-9)]
+    if rows.empty:
+        return None
+    return results.get(rows.iloc[0]["key"])
+
+
+def _exact_curve(scene, t, n=2001):
+    xe = np.linspace(scene.lower[0], scene.upper[0], n)
+    return xe, exact.piston_pressure(xe[:, None], t, scene)
+
+
+def figure_profiles(study, table, results, out_dir):
+    """Fig. 4 analogue: pressure profiles at h = 1.0, 1.5, 3.8 mm against the exact step."""
+    scene = study.scene
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharey=True)
+    for ax, h in zip(axes, PROFILE_H):
+        xe, pe = _exact_curve(scene, scene.t_end)
+        ax.plot(xe * 1e3, pe, "k-", lw=1.2, label="exact (Eq. 17)")
+        for series, style in ((FULL, "C0o-"), (BG, "C1s--")):
+            res = _find(table, results, series, h)
+            if res is not None:
+                _, x, p = _profile(res, scene)
+                ax.plot(x * 1e3, p, style, ms=2.5, lw=0.8, label=series)
+        ax.set_title(f"h = {h * 1e3:.1f} mm (h/s = {h / 1e-3:.1f})")
+        ax.set_xlabel("x [mm]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("gauge pressure p - p0 [Pa]")
+    axes[0].legend(fontsize=8, loc="lower left")
+    fig.suptitle(f"Pressure at t = {scene.t_end * 1e3:.2f} ms (paper Fig. 4)")
+    fig.tight_layout()
+    save_figure(fig, out_dir / "fig4_profiles.png")
+
+
+def figure_wave_speed(study, table, results, out_dir):
+    """Fig. 5 analogue: relative wave-speed error against h/s, with the lattice prediction."""
+    med = study.scene.medium
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    hs_fine = np.linspace(1.0, 5.0, 801)
+    for series, form, col in ((FULL, "full", "C0"), (BG, "background-subtracted", "C1")):
+        rows = table[(table.series == series) & (table.status == "ok")].sort_values("h_over_s")
+        if rows.empty:
+            continue
+        ax.plot(rows.h_over_s, 100 * rows.wave_speed_rel_error, "o", color=col, ms=4,
+                label=f"{series}: Eq. 18 (measured)")
+        ax.plot(rows.h_over_s, 100 * rows.front_speed_rel_error, "x", color=col, ms=4,
+                label=f"{series}: half-plateau front (measured)")
+        pred = [dispersion.eq18_speed_prediction("cubic_spline", hs, form, med) / med.c - 1
+                for hs in hs_fine]
+        ax.plot(hs_fine, 100 * np.asarray(pred), "-", color=col, lw=1,
+                label=f"{series}: Eq. 18, lattice dispersion prediction")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xlabel("relative smoothing length h / s [-]")
+    ax.set_ylabel("relative wave-speed error [%]")
+    ax.set_title("Wave-speed error against h/s (paper Fig. 5), cubic spline, s = 1 mm")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, out_dir / "fig5_wave_speed_error.png")
+
+
+def figure_sph_vs_fdtd(study, table, results, out_dir):
+    """Fig. 6 analogue: SPH at h = s and FDTD at the same resolution against exact."""
+    scene = study.scene
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
+    xe, pe = _exact_curve(scene, scene.t_end)
+    for ax, (series, h, title) in zip(axes, ((FULL, 1.0e-3, "SPH, h = s = 1 mm"),
+                                             ("fdtd", None, "FDTD (MacCormack), dx = 1 mm"))):
+        ax.plot(xe * 1e3, pe, "k-", lw=1.2, label="exact")
+        res = _find(table, results, series, h)
+        if res is not None:
+            _, x, p = _profile(res, scene)
+            row = table[table.key == _key_of(table, results, res)].iloc[0]
+            ax.plot(x * 1e3, p, "C0o-", ms=2.5, lw=0.8,
+                    label=f"{title}\nrel. L2 error {row.l2_rel_error:.3f}")
+        ax.set_title(title)
+        ax.set_xlabel("x [mm]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower left")
+    axes[0].set_ylabel("gauge pressure p - p0 [Pa]")
+    fig.suptitle(f"Same resolution, t = {scene.t_end * 1e3:.2f} ms (paper Fig. 6)")
+    fig.tight_layout()
+    save_figure(fig, out_dir / "fig6_sph_vs_fdtd.png")
+
+
+def _key_of(table, results, res):
+    for k, v in results.items():
+        if v is res:
+            return k
+    return None
+
+
+# ---------------------------------------------------------------- claims
+def _row(rows, hs):
+    sel = rows[np.isclose(rows.h_over_s, hs, atol=1e-9)]
+    return None if sel.empty else sel.iloc[0]
+
+
+def claims(table):
+    """Each claim of §3.2 beside what was measured (full-pressure series, the paper's)."""
+    rows = table[(table.series == FULL) & (table.status == "ok")].sort_values("h_over_s")
+    out = []
+    if rows.empty:
+        return pd.DataFrame(out)
+    err = rows.wave_speed_rel_error.abs().to_numpy()
+    hs = rows.h_over_s.to_numpy()
+    best_l2 = rows.loc[rows.l2_rel_error.idxmin()]
+    best_c = rows.iloc[int(np.argmin(err))]
+    r1 = _row(rows, 1.0)
+    if r1 is not None:
+        out.append({"claim": "h = s agrees best with the analytical solution (Fig. 4a)",
+                    "measured": f"h = s: L2 {r1.l2_rel_error:.4f}, |c err| "
+                                f"{abs(r1.wave_speed_rel_error):.2%}; lowest L2 at h/s = "
+                                f"{best_l2.h_over_s:.1f} ({best_l2.l2_rel_error:.4f}), lowest "
+                                f"|c err| at h/s = {best_c.h_over_s:.1f}",
+                    "holds": bool(np.isclose(best_l2.h_over_s, 1.0))})
+    r15 = _row(rows, 1.5)
+    if r15 is not None:
+        out.append({"claim": "h = 1.5 mm: lower wave speed, over-estimated plateau (Fig. 4b)",
+                    "measured": f"c = {r15.wave_speed_m_s:.1f} m/s ({r15.wave_speed_rel_error:+.2%}),"
+                                f" p_high {r15.p_high_rel_error:+.2%} vs exact",
+                    "holds": bool(r15.wave_speed_rel_error < 0 and r15.p_high_rel_error > 0)})
+    integer = np.isclose(hs, np.round(hs)) & (hs >= 1)
+    worst = hs[int(np.argmax(err))]
+    if integer.any():
+        # an integer h/s is "among the smallest" when no non-integer run at a neighbouring
+        # h/s (within 0.3) has a smaller |error|
+        local_min = []
+        for k in np.flatnonzero(integer):
+            near = (np.abs(hs - hs[k]) <= 0.3 + 1e-9) & ~integer
+            local_min.append(bool(np.all(err[k] <= err[near])))
+        out.append({"claim": "errors smallest at integer multiples of s, largest at h = 1.5 s "
+                             "(Fig. 5)",
+                    "measured": f"largest |c err| at h/s = {worst:.1f} ({err.max():.2%}); "
+                                f"integer h/s local minima: {sum(local_min)} of {len(local_min)}"
+                                f" ({', '.join(f'{v:.0f}' for v, m in zip(hs[integer], local_min) if m)})",
+                    "holds": bool(np.isclose(worst, 1.5) and all(local_min))})
+    lo, hi = err[(hs >= 1.0) & (hs <= 2.0)], err[(hs >= 4.0) & (hs <= 5.0)]
+    if lo.size and hi.size:
+        out.append({"claim": "the wave speed converges to theory as h grows (Fig. 5)",
+                    "measured": f"max |c err| {lo.max():.2%} for h/s in [1, 2], "
+                                f"{hi.max():.2%} for h/s in [4, 5]",
+                    "holds": bool(hi.max() < lo.max())})
+    fd = table[(table.series == "fdtd") & (table.status == "ok")]
+    if r1 is not None and not fd.empty:
+        f = fd.iloc[0]
+        out.append({"claim": "SPH at h = s is more accurate than FDTD at the same resolution "
+                             "(Fig. 6)",
+                    "measured": f"rel. L2: SPH {r1.l2_rel_error:.4f}, FDTD "
+                                f"{f.l2_rel_error:.4f}; wall time SPH {r1.wall_time_s:.3g} s, "
+                                f"FDTD {f.wall_time_s:.3g} s",
+                    "holds": bool(r1.l2_rel_error < f.l2_rel_error)})
+    return pd.DataFrame(out)
+
+
+# ---------------------------------------------------------------- report
+def report(study, table, results, out_dir):
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figure_profiles(study, table, results, out_dir)
+    figure_wave_speed(study, table, results, out_dir)
+    figure_sph_vs_fdtd(study, table, results, out_dir)
+    cl = claims(table)
+    write_table(cl, out_dir / "claims")
+    med = study.scene.medium
+    pred = dispersion.predicted_table("cubic_spline", np.round(np.arange(1.0, 5.01, 0.5), 2),
+                                      "full", med)
+    cols = ["series", "h_mm", "h_over_s", "p_high_Pa", "wave_speed_m_s", "wave_speed_rel_error",
+            "predicted_wave_speed_rel_error", "front_speed_m_s", "l2_rel_error",
+            "linf_rel_error", "wall_time_s", "steps", "dof"]
+    view = table[[c for c in cols if c in table.columns]]
+    scene = study.scene
+    lines = [
+        f"# {study.name}: smoothing-length sensitivity (Hahn & Negrut 2010, §3.2)", "",
+        f"Scene `{study.scene_path.name}`: {scene.description}. 100 particles at s = 1 mm, "
+        f"m = 1e-3 kg, gamma = {med.gamma}, rho0 = {med.rho0} kg/m^3, u0 = {med.u0:g} J/kg "
+        f"(p0 = {med.p0:.1f} Pa, c = {med.c:.3f} m/s), piston v0 = {scene.pistons[0].v0} m/s, "
+        f"mirror particles at both ends, alpha = beta = 0, dt = 5e-7 s, results at "
+        f"t = {scene.t_end * 1e3:.2f} ms. Exact plateau rho0 c v0 = "
+        f"{med.impedance * scene.pistons[0].v0:.4f} Pa.", "",
+        "Formulations: **sph-full-pressure** is the paper's (P = p / rho^2 in the momentum "
+        "equation); **sph-background-subtracted** uses (p - p0) / rho^2 there. The energy "
+        "equation uses the full p in both. EOS p = (gamma - 1) rho u, not linearised.", "",
+        "Metrics: p_high = mean gauge pressure of the ten particles nearest the piston; "
+        "wave_speed = gamma p0 v0 / (p_high - p0) (Eq. 18); front_speed = position where the "
+        "profile falls through half the exact plateau, divided by t; L2 / Linf errors are "
+        "relative to the exact gauge pressure (Eq. 17) at the method's own points. "
+        "predicted_wave_speed_rel_error is the Eq. 18 speed that the linear dispersion relation "
+        "of the discrete SPH operator on the regular lattice predicts (`sphbench.dispersion`, "
+        "no fitting).", "",
+        "## The paper's claims beside our measurements", "",
+        markdown_table(cl) if not cl.empty else "(no SPH cases finished)", "",
+        "## Figures", "",
+        "- ![Fig. 4 analogue](fig4_profiles.png)",
+        "- ![Fig. 5 analogue](fig5_wave_speed_error.png)",
+        "- ![Fig. 6 analogue](fig6_sph_vs_fdtd.png)", "",
+        "## Lattice prediction (cubic spline, full pressure)", "",
+        "a1 and a2 are the long-wave lattice moments (1 in the continuum); the full formulation's "
+        "wave speed is c_num^2 = a1^2 (c^2 - 2 p0/rho0) + 2 a2 p0/rho0, and Eq. 18 measures "
+        "c_num / a1. With background subtraction c_num = a1 c and Eq. 18 gives c exactly.", "",
+        markdown_table(pred), "",
+        "## All cases (accuracy beside cost)", "",
+        markdown_table(view), "",
+    ]
+    failed = table[table.status != "ok"]
+    if not failed.empty:
+        lines += ["## Failed cases", "", markdown_table(failed[["series", "status", "message"]]),
+                  ""]
+    write_text(out_dir / "report.md", "\n".join(lines))

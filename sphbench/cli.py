@@ -1,0 +1,271 @@
+"""The `sphbench` program: run one scene, run a study, benchmark, list scenes and settings.
+
+Exit codes: 0 done, 2 bad input (ConfigError, usage) or missing component, 3 unstable run,
+130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+from . import methods, settings
+from .errors import ConfigError, UnstableRunError
+
+_RUN_FILES = ("meta.json", "probes.csv", "diagnostics.csv")
+
+
+def repo_root():
+    """The directory holding the package (the repository, for a source or editable install)."""
+    return Path(__file__).resolve().parent.parent
+
+
+def _search_dirs(sub):
+    dirs = [Path.cwd() / sub, repo_root() / sub]
+    return list(dict.fromkeys(d.resolve() for d in dirs if d.is_dir()))
+
+
+# ---------------------------------------------------------------------------------------------
+# sphbench run
+
+
+def _settings_layers(method, path):
+    if path is None:
+        return []
+    tables = settings.load_settings_file(path)
+    return [tables[method]] if method in tables else []
+
+
+def _check_overrides(method, overrides):
+    # resolve() skips other methods' overrides; in a one-method run that is always a typo.
+    for text in overrides:
+        m, _, _ = settings.parse_override(text)
+        if m != method:
+            raise ConfigError("--set", text, text, f"this run uses method '{method}': overrides "
+                                                   f"look like {method}.key=value")
+
+
+def _prepare_out(out, force):
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError("--out", "out", str(out), "exists and is not a directory")
+    old = [p for p in out.glob("*")] if out.is_dir() else []
+    if old and not force:
+        raise ConfigError("--out", "out", str(out), "directory is not empty; choose another "
+                                                    "or pass --force to replace a run there")
+    for p in old:
+        # Only a previous run's own files are removed, never anything else.
+        if p.name in _RUN_FILES or (p.name.startswith("snapshot_") and p.suffix == ".npz"):
+            p.unlink()
+    return out
+
+
+def cmd_run(args):
+    from .scene import load_scene
+    from .study import ensure_saved, mark_unstable
+
+    scene = load_scene(args.scene)
+    overrides = args.set or []
+    _check_overrides(args.method, overrides)
+    resolved = settings.resolve(args.method, _settings_layers(args.method, args.settings),
+                                overrides)
+    module = methods.get(args.method)
+    if hasattr(module, "check"):
+        module.check(scene, dict(resolved))
+    out = _prepare_out(args.out, args.force)
+    progress = not args.no_progress and sys.stderr.isatty()
+    try:
+        result = module.run(scene, resolved, out_dir=out, progress=progress)
+    except UnstableRunError as exc:
+        # Keep the partial run readable (meta.json with status "unstable") before exiting 3.
+        mark_unstable(out, args.method, scene, resolved, str(exc))
+        raise
+    ensure_saved(out, result)
+    print(_summary(args.method, scene.name, result.cost, out))
+    return 0
+
+
+def _summary(method, scene_name, cost, out):
+    def num(key, fmt):
+        v = cost.get(key)
+        return format(v, fmt) if isinstance(v, (int, float)) else "?"
+    return (f"{method} on {scene_name}: {num('wall_time_s', '.3g')} s wall "
+            f"({num('compile_time_s', '.3g')} s compile), {num('steps', 'd')} steps, "
+            f"{num('dof', 'd')} dof; results in {out}/")
+
+
+# ---------------------------------------------------------------------------------------------
+# sphbench study
+
+
+def find_study(name_or_path):
+    """A path to an existing file, or NAME -> studies/NAME.toml (here, then the repository)."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    name = p.name[:-5] if p.name.endswith(".toml") else p.name
+    tried = []
+    for d in [Path.cwd() / "studies", repo_root() / "studies"]:
+        cand = d / f"{name}.toml"
+        tried.append(str(cand))
+        if cand.is_file():
+            return cand
+    known = sorted({f.stem for d in _search_dirs("studies") for f in d.glob("*.toml")})
+    raise ConfigError("<study>", "study", name_or_path,
+                      f"no such study file (tried {', '.join(dict.fromkeys(tried))}); "
+                      f"known studies: {', '.join(known) or 'none'}")
+
+
+def cmd_study(args):
+    from .study import run_study
+
+    path = find_study(args.study)
+    table = run_study(path, reports_dir=args.reports, cache_dir=args.cache,
+                      progress=not args.no_progress, only=args.only,
+                      retry_failed=args.retry_failed)
+    a = table.attrs
+    print(f"{path}: {len(table)} cases, {a['ran']} run, {a['cached']} from the cache, "
+          f"{a['failed']} failed")
+    for _, row in table[table["status"] != "ok"].iterrows():
+        print(f"  failed: {row['series']}: {row['status']}: {row['message']}")
+    print(f"results: {a['results_csv']}")
+    print(f"report:  {Path(a['report_dir']) / 'report.md'}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------
+# sphbench bench, scenes, settings
+
+
+def cmd_bench(args):
+    if importlib.util.find_spec("sphbench.bench") is None:
+        print("sphbench: bench is not available in this installation "
+              "(module sphbench.bench is missing)", file=sys.stderr)
+        return 2
+    rc = importlib.import_module("sphbench.bench").main(args)
+    return int(rc or 0)
+
+
+def cmd_scenes(args):
+    from .scene import load_scene
+
+    files = sorted({f for d in _search_dirs("studies/scenes") for f in d.glob("*.toml")})
+    if not files:
+        print("no scene files found under studies/scenes/")
+    for f in files:
+        try:
+            s = load_scene(f)
+            print(f"{f}: {s.name} ({s.dim}-D, effects: {', '.join(s.effects) or 'none'}) "
+                  f"{s.description}")
+        except ConfigError as exc:
+            print(f"{f}: INVALID: {exc}")
+    return 0
+
+
+def _fmt_default(opt):
+    if opt.default is settings.REQUIRED:
+        return "(required)"
+    # TOML spelling (false, "mirror"), as the value would be written in a settings file.
+    return "(derived)" if opt.default is None else json.dumps(opt.default)
+
+
+def cmd_settings(args):
+    from .report import markdown_table
+    import pandas as pd
+
+    chosen = [args.method] if args.method else list(settings.SCHEMAS)
+    for m in chosen:
+        rows = [{"name": o.name, "kind": o.kind, "default": _fmt_default(o),
+                 "allowed": _allowed(o), "doc": o.doc} for o in settings.SCHEMAS[m]]
+        print(f"## {m}\n")
+        print(markdown_table(pd.DataFrame(rows)))
+    return 0
+
+
+def _allowed(opt):
+    if opt.choices:
+        return ", ".join(opt.choices)
+    cond = "> 0" if opt.positive else ">= 0" if opt.nonneg else ""
+    kinds = {"number": "number", "int": "integer", "bool": "true/false", "string": "string"}
+    text = kinds[opt.kind]
+    return f"{text} {cond}".strip() + (" or unset" if opt.optional else "")
+
+
+# ---------------------------------------------------------------------------------------------
+# Parser and entry point
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="sphbench", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    r = sub.add_parser("run", help="run one method on one scene",
+                       description="Run one method on one scene and write a run directory.")
+    r.add_argument("scene", metavar="SCENE", help="scene file (TOML)")
+    r.add_argument("--method", required=True, choices=methods.names())
+    r.add_argument("--settings", metavar="FILE", help="settings file: one [method] table each")
+    r.add_argument("--set", action="append", metavar="METHOD.KEY=VALUE",
+                   help="override one setting (value read as TOML), e.g. sph.h=1.5e-3; repeatable")
+    r.add_argument("--out", required=True, metavar="DIR", help="run directory to write")
+    r.add_argument("--force", action="store_true", help="replace a previous run in DIR")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("study", help="run a study (cached) and write its report",
+                       description="Run every case of a study (finished cases come from the "
+                                   "cache) and write reports/<name>/.")
+    s.add_argument("study", metavar="NAME_OR_PATH", help="studies/NAME.toml, or a study file")
+    s.add_argument("--reports", default="reports", metavar="DIR",
+                   help="reports directory (default: reports)")
+    s.add_argument("--cache", metavar="DIR",
+                   help="cache directory (default: $SPHBENCH_CACHE or ./.sphbench_cache)")
+    s.add_argument("--only", nargs="+", metavar="LABEL", help="run only these series")
+    s.add_argument("--retry-failed", action="store_true",
+                   help="run again the cases cached as unstable")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_study)
+
+    b = sub.add_parser("bench", help="cost benchmark (sphbench.bench)",
+                       description="Measure cost against problem size.")
+    b.add_argument("--dims", nargs="+", type=int, default=[1, 2, 3], choices=(1, 2, 3))
+    b.add_argument("--max-particles", type=int, default=1_000_000)
+    b.add_argument("--effects", action="store_true", help="also time each physical effect")
+    b.add_argument("--out", metavar="FILE", help="output file")
+    b.set_defaults(func=cmd_bench)
+
+    sc = sub.add_parser("scenes", help="list the scene files",
+                        description="List and validate the scenes under studies/scenes/.")
+    sc.set_defaults(func=cmd_scenes)
+
+    st = sub.add_parser("settings", help="print a method's settings schema",
+                        description="Print the settings schema: name, default, allowed, doc.")
+    st.add_argument("--method", choices=tuple(settings.SCHEMAS))
+    st.set_defaults(func=cmd_settings)
+    return p
+
+
+def main(argv=None):
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:      # --help (0) or a usage error (2): return, do not exit
+        return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"sphbench: error: {exc}", file=sys.stderr)
+        return 2
+    except UnstableRunError as exc:
+        print(f"sphbench: unstable run: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print("sphbench: interrupted (finished study cases are kept in the cache)",
+              file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""Initial particle sets: a cell-centred lattice of fluid, plus fixed boundary layers."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FLUID, FIXED = 0, 1
+
+
+@dataclass
+class Particles:
+    x: np.ndarray        # (N, dim) positions [m]
+    v: np.ndarray        # (N, dim) velocities [m/s]
+    rho: np.ndarray      # (N,) density [kg/m^3]
+    u: np.ndarray        # (N,) specific internal energy [J/kg]
+    m: np.ndarray        # (N,) mass [kg]
+    kind: np.ndarray     # (N,) FLUID or FIXED
+    x_init: np.ndarray   # (N, dim) start positions (fixed layers on a piston move from these)
+
+    @property
+    def n(self):
+        return self.x.shape[0]
+
+
+def lattice_counts(scene, spacing):
+    return [int(round(L / spacing)) for L in scene.length]
+
+
+def build_particles(scene, settings, terms):
+    """Fluid on the cell-centred lattice of the domain; with fixed layers, `fixed_layers` rows
+    of FIXED particles continue that lattice outside every rigid or piston wall (corners too)."""
+    s = settings["spacing"]
+    dim = scene.dim
+    pad = []
+    for a in range(dim):
+        lo_w, hi_w = scene.wall(a, "lower"), scene.wall(a, "upper")
+        nl = settings["fixed_layers"] if terms.fixed_layers else 0
+        pad.append((nl if lo_w != "periodic" else 0, nl if hi_w != "periodic" else 0))
+    axes = []
+    for a, n in enumerate(lattice_counts(scene, s)):
+        i = np.arange(-pad[a][0], n + pad[a][1])
+        axes.append(scene.lower[a] + (i + 0.5) * s)
+    grids = np.meshgrid(*axes, indexing="ij")
+    x = np.stack([g.ravel(order="F") for g in grids], axis=1)   # x fastest
+    inside = np.all((x > np.asarray(scene.lower)) & (x < np.asarray(scene.upper)), axis=1)
+    kind = np.where(inside, FLUID, FIXED).astype(np.int64)
+
+    med = scene.medium
+    v, p_gauge = scene.initial.fields(x, scene)
+    v[kind == FIXED] = 0.0
+    # isentropic start from the initial gauge pressure: p = p0 (rho/rho0)^gamma
+    ratio = 1.0 + p_gauge / med.p0
+    rho = med.rho0 * ratio ** (1.0 / med.gamma)
+    u = med.p0 * ratio / ((med.gamma - 1.0) * rho)
+    mass = settings["mass"] if settings["mass"] is not None else med.rho0 * s**dim
+    m = np.full(x.shape[0], mass)
+    return Particles(x=x, v=v, rho=rho, u=u, m=m, kind=kind, x_init=x.copy())

@@ -1,0 +1,42 @@
+"""Plain numpy right-hand side: the reference the compiled kernel is tested against.
+
+Same equations as `rhs.py`, written over all pairs with dense arrays (small N only).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ...kernels import dWdr
+
+
+def rhs_numpy(x, v, rho, p, c, m, active, *, kernel, h, p0, alpha, beta, eta2,
+              background_pressure):
+    """Derivatives (drho, acc, du) for the particles flagged active; the others only act as
+    neighbours (ghosts)."""
+    n, dim = x.shape
+    dx = x[:, None, :] - x[None, :, :]
+    r = np.sqrt(np.sum(dx**2, axis=-1))
+    np.fill_diagonal(r, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = np.where(np.isfinite(r), dWdr(kernel, np.where(np.isfinite(r), r, 0.0), h, dim) / r,
+                     0.0)
+    grad = g[:, :, None] * dx                          # grad_i W_ij
+    dv = v[:, None, :] - v[None, :, :]
+    vdotg = np.sum(dv * grad, axis=-1)
+    vdotx = np.sum(dv * dx, axis=-1)
+    P_full = p / rho**2
+    P_mom = (p - p0) / rho**2 if background_pressure else P_full
+    pij = P_mom[:, None] + P_mom[None, :]
+    pe = P_full[:, None] + P_full[None, :]
+    if alpha > 0 or beta > 0:
+        rf = np.where(np.isfinite(r), r, 0.0)
+        mu = h * vdotx / (rf**2 + eta2 * h * h)
+        visc = (-alpha * 0.5 * (c[:, None] + c[None, :]) * mu + beta * mu**2) / (
+            0.5 * (rho[:, None] + rho[None, :]))
+        visc = np.where((vdotx < 0) & np.isfinite(r), visc, 0.0)
+        pij = pij + visc
+        pe = pe + visc
+    drho = np.sum(m[None, :] * vdotg, axis=1)
+    acc = -np.sum((m[None, :] * pij)[:, :, None] * grad, axis=1)
+    du = 0.5 * np.sum(m[None, :] * pe * vdotg, axis=1)
+    return drho[active], acc[active], du[active]

@@ -1,0 +1,333 @@
+"""SPH method: `check(scene, settings)` before any work, `run(scene, settings, out_dir)`.
+
+Time integration: kick-drift-kick leapfrog with one right-hand-side evaluation per step:
+  v, rho, u += dt/2 * F_n;  x += dt * v;  F_{n+1} = RHS(x, v + dt/2 a_n, ...);  v, rho, u +=
+  dt/2 * F_{n+1}.
+The right-hand side at n+1 needs velocities and densities at n+1, which are predicted with the
+old rates (the usual SPH leapfrog; Monaghan 2005, §7).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pandas as pd
+
+from ...errors import ConfigError, UnstableRunError
+from ...kernels import kernel_id, sigma, support
+from ...result import Result, RunWriter, Snapshot
+from .neighbours import cell_coords, counting_sort, grid_for
+from .rates import pair_rates
+from .particles import FIXED, FLUID, build_particles, lattice_counts
+from .rhs import make_rhs, shepard_sample
+from .terms import select_terms
+from .walls import make_ghosts
+
+CFL = 0.4          # dt <= CFL * h / (c + v_max): the limit `check` enforces
+H_OVER_S_MAX = 8.0
+MIN_SUPPORT_OVER_S = 1.5   # the kernel must reach past the nearest lattice neighbours
+
+
+def stability_limit(scene, settings):
+    h = settings["h"]
+    vmax = max([abs(p.v0) for p in scene.pistons] + [0.0])
+    if scene.initial.profile == "gaussian_velocity":
+        vmax = max(vmax, max(abs(a) for a in scene.initial.params["amplitude"]))
+    return CFL * h / (scene.medium.c + vmax)
+
+
+def check(scene, settings):
+    """Reject settings the solver cannot run well, naming the key and the allowed range."""
+    src = scene.source
+    s, h, kern = settings["spacing"], settings["h"], settings["kernel"]
+    for a, L in enumerate(scene.length):
+        n = L / s
+        if abs(n - round(n)) > 1e-6 * n or round(n) < 1:
+            raise ConfigError(src, "sph.spacing", s, f"must divide the domain length "
+                              f"{L} m along {'xyz'[a]} into a whole number of particles")
+    lo = MIN_SUPPORT_OVER_S / support(kern)
+    if not lo <= h / s <= H_OVER_S_MAX:
+        raise ConfigError(src, "sph.h", h, f"h / spacing = {h / s:.4g} is outside the sensible "
+                          f"range [{lo:.4g}, {H_OVER_S_MAX}] for {kern} (support {support(kern)} h "
+                          f"must reach past {MIN_SUPPORT_OVER_S} spacings)")
+    limit = stability_limit(scene, settings)
+    dt = settings["dt"]
+    if dt is not None and dt > limit * (1 + 1e-12):
+        raise ConfigError(src, "sph.dt", dt, f"must be <= the stability limit {limit:.4g} s "
+                          f"({CFL} h / (c + v_max), h = {h}, c = {scene.medium.c:.5g} m/s)")
+    radius = support(kern) * h
+    for a, L in enumerate(scene.length):
+        if scene.wall(a, "lower") == "periodic" and L < 2 * radius:
+            raise ConfigError(src, "sph.h", h, f"periodic axis {'xyz'[a]} of length {L} m must "
+                              f"be at least twice the kernel support ({radius:.4g} m)")
+    terms = select_terms(scene, settings)
+    if terms.fixed_layers and settings["fixed_layers"] * s < radius * (1 - 1e-9):
+        need = math.ceil(radius / s - 1e-9)
+        raise ConfigError(src, "sph.fixed_layers", settings["fixed_layers"],
+                          f"too few layers to fill the kernel support {radius:.4g} m: "
+                          f"need >= {need} at spacing {s}")
+
+
+class _System:
+    """State and compiled kernels of one SPH run."""
+
+    def __init__(self, scene, settings):
+        self.scene, self.settings = scene, settings
+        self.terms = select_terms(scene, settings)
+        self.parts = build_particles(scene, settings, self.terms)
+        self.h = settings["h"]
+        self.kid = kernel_id(settings["kernel"])
+        self.kappa = support(settings["kernel"])
+        self.sig = sigma(settings["kernel"], scene.dim)
+        self.radius = self.kappa * self.h
+        self.rhs = make_rhs(scene.dim, self.kid, self.terms.artificial_viscosity,
+                            self.terms.background_pressure)
+        self.gamma, self.p0 = scene.medium.gamma, scene.medium.p0
+        self.fixed = self.parts.kind == FIXED
+        # fixed layers beyond a piston move with it
+        self.piston_fixed = []
+        for pist in scene.pistons:
+            a = pist.axis
+            xw = scene.lower[a] if pist.inward > 0 else scene.upper[a]
+            beyond = self.fixed & (pist.inward * (self.parts.x[:, a] - xw) < 0)
+            self.piston_fixed.append((pist, beyond))
+        self.pairs = 0
+        self.periodic_axes = [a for a in range(scene.dim) if scene.wall(a, "lower") == "periodic"]
+
+    # ------------------------------------------------------------------ evaluation
+    def pressure(self, rho, u):
+        return (self.gamma - 1.0) * rho * u
+
+    def evaluate(self, x, v, rho, u, t):
+        """Rates (drho, acc, du) of the real particles at state (x, v, rho, u), time t."""
+        gx, gv, gsrc = make_ghosts(x, v, self.scene, self.terms, self.radius, t)
+        n = x.shape[0]
+        idx = np.concatenate([np.arange(n), gsrc])
+        X = np.concatenate([x, gx])
+        p = self.pressure(rho, u)
+        st = self.settings
+        drho, acc, du, pairs = pair_rates(
+            self.rhs, X, np.concatenate([v, gv]), rho[idx], p[idx], self.parts.m[idx], n,
+            h=self.h, kappa=self.kappa, sig=self.sig, p0=self.p0, gamma=self.gamma,
+            alpha=st["alpha"], beta=st["beta"], eta2=st["eta2"], terms=self.terms)
+        self.pairs += pairs
+        acc[self.fixed] = 0.0
+        self._last = (X, idx)
+        return drho, acc, du
+
+    def wrap_periodic(self, x):
+        """Keep particles inside periodic boxes (the images are made from the box)."""
+        for a in self.periodic_axes:
+            lo, L = self.scene.lower[a], self.scene.length[a]
+            x[:, a] = lo + np.mod(x[:, a] - lo, L)
+
+    def impose_walls(self, x, v, t):
+        """Fixed particles stay put; those beyond a piston follow it."""
+        for pist, sel in self.piston_fixed:
+            if sel.any():
+                a = pist.axis
+                x[sel, a] = self.parts.x_init[sel, a] + pist.inward * pist.displacement(t)
+                v[sel, a] = pist.inward * pist.velocity(t)
+
+    # ------------------------------------------------------------------ sampling
+    def sample(self, points, field, rho):
+        """Shepard interpolation of a per-particle field at points, over real + ghost particles."""
+        X, idx = self._last
+        return shepard_sample(np.ascontiguousarray(points, dtype=float), X, self.parts.m[idx],
+                              rho[idx], field[idx], self.h, self.kappa, self.sig, self.kid)
+
+
+def _snapshot(sysm, t, x, v, rho, u):
+    p = sysm.pressure(rho, u) - sysm.p0
+    extra = {"rho": rho.copy(), "u": u.copy(), "kind": sysm.parts.kind.copy()}
+    for k, line in enumerate(sysm.scene.lines):
+        pts = line.points()
+        extra[f"line{k}_x"] = pts
+        extra[f"line{k}_p"] = sysm.sample(pts, p, rho)
+    return Snapshot(t=t, x=x.copy(), p=p, v=v.copy(), extra=extra)
+
+
+def _diagnostics(sysm, t, x, v, rho, u):
+    m = sysm.parts.m
+    ke = 0.5 * np.sum(m * np.sum(v * v, axis=1))
+    row = {"t": t, "mass": m.sum(), "kinetic_energy": ke,
+           "total_energy": ke + np.sum(m * u), "volume": np.sum(m / rho),
+           "max_speed": float(np.sqrt(np.max(np.sum(v * v, axis=1)))),
+           "min_rho": float(rho.min()), "max_rho": float(rho.max())}
+    for d in range(x.shape[1]):
+        row[f"momentum_{'xyz'[d]}"] = float(np.sum(m * v[:, d]))
+    return row
+
+
+def _guard(sysm, step, t, x, v, rho, u, ke_limit):
+    """Return a diagnosis string if the state has gone wrong, else None."""
+    scene, st = sysm.scene, sysm.settings
+    cause = (f"likely causes: time step (dt = {st['dt_used']:.3g} s, limit "
+             f"{stability_limit(scene, st):.3g} s), h/s = {st['h'] / st['spacing']:.3g}"
+             + ("" if sysm.terms.background_pressure else
+                " with full pressure (a square lattice under p0 can be unstable; try "
+                "sph.background_pressure=true)")
+             + (f", wall treatment '{st['boundary']}'"
+                if sysm.terms.mirror_walls or sysm.terms.fixed_layers else ""))
+    for name, arr in (("position", x), ("velocity", v), ("density", rho), ("energy", u)):
+        bad = ~np.isfinite(arr if arr.ndim == 1 else arr.sum(axis=1))
+        if bad.any():
+            i = int(np.argmax(bad))
+            return f"non-finite {name} at particle {i} (x = {x[i].tolist()}); {cause}"
+    if rho.min() <= 0 or u.min() <= 0:
+        i = int(np.argmin(np.minimum(rho, u)))
+        return f"non-positive density or energy at particle {i} (x = {x[i].tolist()}); {cause}"
+    fluid = sysm.parts.kind == FLUID
+    s = st["spacing"]
+    from .walls import wall_positions
+    walls = wall_positions(scene, t)
+    for a in range(scene.dim):
+        if scene.wall(a, "lower") == "periodic":
+            continue
+        lo, hi = walls[(a, "lower")][0] - s, walls[(a, "upper")][0] + s
+        out = fluid & ((x[:, a] < lo) | (x[:, a] > hi))
+        if out.any():
+            i = int(np.argmax(out))
+            return f"particle {i} escaped through a {'xyz'[a]} wall (x = {x[i].tolist()}); {cause}"
+    ke = 0.5 * np.sum(sysm.parts.m * np.sum(v * v, axis=1))
+    if ke > ke_limit:
+        i = int(np.argmax(np.sum(v * v, axis=1)))
+        return (f"kinetic energy {ke:.3g} J exceeds the bound {ke_limit:.3g} J (fastest particle "
+                f"{i} at x = {x[i].tolist()}); {cause}")
+    return None
+
+
+def warmup(scene, settings):
+    """Compile (or load from cache) every kernel this configuration uses, on a tiny copy."""
+    t0 = time.perf_counter()
+    terms = select_terms(scene, settings)
+    dim = scene.dim
+    rhs = make_rhs(dim, kernel_id(settings["kernel"]), terms.artificial_viscosity,
+                   terms.background_pressure)
+    n = 4
+    x = np.random.default_rng(0).random((n, dim))
+    origin, inv, ncell = grid_for(x, 1.0)
+    cc = cell_coords(x, origin, inv, ncell)
+    order, cs = counting_sort(cc, ncell)
+    z = np.zeros(n)
+    for variant in (rhs.serial, rhs.parallel):
+        variant(x, x.copy(), z + 1, z, z, z + 1, z + 1, np.ones(n, dtype=np.bool_), cc, cs, ncell,
+                1.0, 2.0, 1.0, 0.0, 0.0, 0.01, z.copy(), np.zeros((n, dim)), z.copy(),
+                np.zeros(n, dtype=np.int64))
+    shepard_sample(x[:1].copy(), x, z + 1, z + 1, z, 1.0, 2.0, 1.0, 0)
+    return time.perf_counter() - t0
+
+
+def _schedule(scene, dt):
+    """Steps of equal length inside each interval between recorded times, hitting them exactly."""
+    stops = [t for t in scene.snapshots if t > 0] + [scene.t_end]
+    stops = sorted(set(stops))
+    out, t = [], 0.0
+    for stop in stops:
+        k = max(1, math.ceil((stop - t) / dt - 1e-9))
+        out.append((stop, k, (stop - t) / k))
+        t = stop
+    return out
+
+
+def run(scene, settings, out_dir=None, progress=False):
+    check(scene, settings)
+    settings = dict(settings)
+    dt = settings["dt"] if settings["dt"] is not None else 0.5 * stability_limit(scene, settings)
+    settings["dt_used"] = dt
+    compile_time = warmup(scene, settings)
+    writer = RunWriter(out_dir)
+    t_wall = time.perf_counter()
+    sysm = _System(scene, settings)
+    P = sysm.parts
+    x, v, rho, u = P.x.copy(), P.v.copy(), P.rho.copy(), P.u.copy()
+    t = 0.0
+    sysm.impose_walls(x, v, t)
+    drho, acc, du = sysm.evaluate(x, v, rho, u, t)
+
+    result = Result(method="sph", scene=scene.name, settings=settings,
+                    meta={"terms": list(sysm.terms.names()), "particles": int(P.n),
+                          "fluid_particles": int(np.sum(P.kind == FLUID)),
+                          "lattice": lattice_counts(scene, settings["spacing"])})
+    probes = np.asarray(scene.probes, dtype=float).reshape(-1, scene.dim)
+    probe_rows, diag_rows = [], []
+
+    def record_probes(tt):
+        if probes.shape[0]:
+            vals = sysm.sample(probes, sysm.pressure(rho, u) - sysm.p0, rho)
+            probe_rows.append([tt, *vals])
+
+    record_probes(t)
+    diag_rows.append(_diagnostics(sysm, t, x, v, rho, u))
+    if 0.0 in scene.snapshots:
+        snap = _snapshot(sysm, 0.0, x, v, rho, u)
+        result.snapshots.append(snap), writer.snapshot(snap)
+    # the energy the scene puts in: initial kinetic + acoustic potential energy, piston motion
+    med = scene.medium
+    p_gauge0 = sysm.pressure(rho, u) - med.p0
+    potential = np.sum(P.m / rho * p_gauge0**2) / (2 * med.rho0 * med.c**2)
+    ke_scale = max(diag_rows[0]["kinetic_energy"] + potential,
+                   0.5 * P.m.sum() * max([abs(p.v0) for p in scene.pistons] + [0.0]) ** 2,
+                   1e-300)
+    ke_limit = 1e6 * ke_scale
+    interval = settings["guard_interval"]
+    steps = 0
+    schedule = _schedule(scene, dt)
+    total = sum(k for _, k, _ in schedule)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=total, desc=f"sph {scene.name}", unit="step", leave=False)
+    for stop, k, h_dt in schedule:
+        for _ in range(k):
+            half = 0.5 * h_dt
+            v += half * acc
+            rho += half * drho
+            u += half * du
+            x[~sysm.fixed] += h_dt * v[~sysm.fixed]
+            sysm.wrap_periodic(x)
+            t += h_dt
+            sysm.impose_walls(x, v, t)
+            drho_n, acc_n, du_n = sysm.evaluate(x, v + half * acc, rho + half * drho,
+                                                u + half * du, t)
+            drho, acc, du = drho_n, acc_n, du_n
+            v += half * acc
+            rho += half * drho
+            u += half * du
+            sysm.impose_walls(x, v, t)
+            steps += 1
+            record_probes(t)
+            if steps % interval == 0 or steps == total:
+                diag_rows.append(_diagnostics(sysm, t, x, v, rho, u))
+                why = _guard(sysm, steps, t, x, v, rho, u, ke_limit)
+                if why is not None:
+                    msg = f"SPH run unstable at step {steps} (t = {t:.6g} s): {why}"
+                    result.probes = pd.DataFrame(probe_rows, columns=_probe_cols(probes))
+                    result.diagnostics = pd.DataFrame(diag_rows)
+                    result.cost = _cost(t_wall, compile_time, steps, sysm)
+                    writer.finish(result, status="unstable", message=msg)
+                    raise UnstableRunError(msg)
+            if bar is not None:
+                bar.update(1)
+        t = stop   # exact, not accumulated
+        if stop in scene.snapshots:
+            snap = _snapshot(sysm, stop, x, v, rho, u)
+            result.snapshots.append(snap), writer.snapshot(snap)
+    if bar is not None:
+        bar.close()
+    result.probes = pd.DataFrame(probe_rows, columns=_probe_cols(probes))
+    result.diagnostics = pd.DataFrame(diag_rows)
+    result.cost = _cost(t_wall, compile_time, steps, sysm)
+    writer.finish(result)
+    return result
+
+
+def _probe_cols(probes):
+    return ["t"] + [f"p{i}" for i in range(probes.shape[0])]
+
+
+def _cost(t_wall, compile_time, steps, sysm):
+    return {"wall_time_s": time.perf_counter() - t_wall, "compile_time_s": compile_time,
+            "steps": steps, "dof": int(sysm.parts.n), "particles": int(sysm.parts.n),
+            "pair_interactions": int(sysm.pairs)}

@@ -1,0 +1,51 @@
+"""Which physics terms a scene and its settings call for.
+
+The SPH right-hand side and the boundary work are compiled from this selection: a term that is
+off is absent from the compiled code (numba freezes closure values as compile-time constants),
+so it costs nothing at run time.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ...kernels import kernel_id
+
+
+@dataclass(frozen=True)
+class Terms:
+    dim: int
+    kernel: str
+    continuity: bool = True             # d rho / dt from the velocity divergence
+    momentum: bool = True               # symmetrized pressure gradient
+    energy: bool = True                 # d u / dt from p / rho^2 and the divergence
+    artificial_viscosity: bool = False  # Monaghan Pi_ij (alpha or beta > 0)
+    background_pressure: bool = False   # p - p0 in the momentum equation
+    mirror_walls: bool = False          # mirror particles made each step
+    fixed_layers: bool = False          # fixed boundary particles
+    periodic: bool = False              # periodic image particles
+    moving_wall: bool = False           # wall position / velocity follow a piston history
+
+    @property
+    def kernel_id(self):
+        return kernel_id(self.kernel)
+
+    def names(self):
+        """The active terms, in a fixed order (what the test and the metadata show)."""
+        flags = ("continuity", "momentum", "energy", "artificial_viscosity",
+                 "background_pressure", "mirror_walls", "fixed_layers", "periodic", "moving_wall")
+        return tuple(f for f in flags if getattr(self, f))
+
+
+def select_terms(scene, settings):
+    walls = set(scene.walls.values())
+    solid = bool(walls & {"rigid", "piston"})
+    return Terms(
+        dim=scene.dim,
+        kernel=settings["kernel"],
+        artificial_viscosity=settings["alpha"] > 0 or settings["beta"] > 0,
+        background_pressure=settings["background_pressure"],
+        mirror_walls=solid and settings["boundary"] == "mirror",
+        fixed_layers=solid and settings["boundary"] == "fixed_layers",
+        periodic="periodic" in walls,
+        moving_wall=bool(scene.pistons),
+    )

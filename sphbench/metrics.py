@@ -1,0 +1,201 @@
+"""Error and wave metrics: pure functions of arrays (no I/O).
+
+Pressures are gauge values p - p0 [Pa] throughout (as in `Snapshot.p`), so a relative error is
+measured against the acoustic signal, not against the 1e5 Pa background.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+# ---------------------------------------------------------------- field errors
+def _pair(num, ref):
+    num = np.asarray(num, dtype=float)
+    ref = np.asarray(ref, dtype=float)
+    if num.shape != ref.shape:
+        raise ValueError(f"shapes differ: num {num.shape}, ref {ref.shape}")
+    return num.ravel(), ref.ravel()
+
+
+def rel_l2(num, ref):
+    """||num - ref||_2 / ||ref||_2."""
+    num, ref = _pair(num, ref)
+    den = np.linalg.norm(ref)
+    if den == 0:
+        raise ValueError("reference is identically zero: relative error undefined")
+    return float(np.linalg.norm(num - ref) / den)
+
+
+def rel_linf(num, ref):
+    """max|num - ref| / max|ref|."""
+    num, ref = _pair(num, ref)
+    den = np.max(np.abs(ref)) if ref.size else 0.0
+    if den == 0:
+        raise ValueError("reference is identically zero: relative error undefined")
+    return float(np.max(np.abs(num - ref)) / den)
+
+
+# ---------------------------------------------------------------- coordinates
+def _coord(x, axis=0):
+    """Coordinate along `axis` from points (N,) or (N, dim)."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 1:
+        if axis != 0:
+            raise ValueError(f"1-D points have only axis 0, got axis={axis}")
+        return x
+    if x.ndim == 2:
+        return x[:, axis]
+    raise ValueError(f"points must be (N,) or (N, dim), got shape {x.shape}")
+
+
+def _profile(x, f):
+    """Finite samples sorted by x, samples sharing one x averaged (2-D/3-D points projected on
+    an axis): a strictly increasing profile safe to interpolate."""
+    x = np.asarray(x, dtype=float)
+    f = np.asarray(f, dtype=float)
+    if x.shape != f.shape:
+        raise ValueError(f"coordinates {x.shape} and values {f.shape} differ in shape")
+    ok = np.isfinite(x) & np.isfinite(f)
+    xu, inv = np.unique(x[ok], return_inverse=True)
+    fu = np.bincount(inv, weights=f[ok], minlength=xu.size) / np.bincount(inv, minlength=xu.size)
+    return xu, fu
+
+
+# ---------------------------------------------------------------- step (paper §3.2)
+def plateau_mean(x, p, n=10, axis=0):
+    """Mean gauge pressure of the n points with the smallest coordinate along `axis`
+    (the paper's p_high: the first ten particles next to the piston)."""
+    xa = _coord(x, axis)
+    p = np.asarray(p, dtype=float)
+    if p.shape != xa.shape:
+        raise ValueError(f"{xa.size} points but p has shape {p.shape}")
+    if not 1 <= n <= xa.size:
+        raise ValueError(f"n = {n} must be in 1..{xa.size}")
+    idx = np.argsort(xa, kind="stable")[:n]
+    return float(np.mean(p[idx]))
+
+
+def wave_speed_eq18(p_high_gauge, gamma, p0, v0):
+    """Paper Eq. 18: c = gamma p0 v0 / (p_high - p0); the argument is already p_high - p0."""
+    dp = np.asarray(p_high_gauge, dtype=float)
+    if np.any(dp == 0):
+        raise ValueError("p_high - p0 = 0: no step to measure a speed from")
+    out = gamma * p0 * v0 / dp
+    return out if out.ndim else float(out)
+
+
+def front_position(x, p, level=None, axis=0):
+    """Position of the front of a right-travelling step: the largest x at which p, linearly
+    interpolated between the sorted samples, falls through `level` (from >= level to < level).
+    For a rarefaction (level < 0) signs are flipped: the largest x where p rises through it.
+
+    Robustness: the rightmost crossing is the one met first when scanning in from the
+    undisturbed region. Gibbs overshoot and plateau noise lie behind the front and stay far
+    from a half-height level, and several crossings caused by noise on the front itself resolve
+    to the leading one; only precursors ahead of the front that reach `level` would be taken
+    for it. `level` defaults to half the plateau (`plateau_mean`). Returns nan if p never
+    falls through `level` (no front in the samples)."""
+    xa = _coord(x, axis)
+    if level is None:
+        level = 0.5 * plateau_mean(xa, p)
+    xs, ps = _profile(xa, p)
+    sgn = 1.0 if level >= 0 else -1.0
+    ps, level = sgn * ps, sgn * level
+    above = ps >= level
+    down = np.flatnonzero(above[:-1] & ~above[1:])
+    if down.size == 0:
+        return float("nan")
+    i = down[-1]
+    # linear interpolation inside the crossing interval (ps[i] >= level > ps[i+1])
+    frac = (ps[i] - level) / (ps[i] - ps[i + 1])
+    return float(xs[i] + frac * (xs[i + 1] - xs[i]))
+
+
+def front_speed(x, p, t, level=None, x0=0.0, axis=0):
+    """(front_position - x0) / t: mean speed of the front since it left x0 at t = 0."""
+    if not t > 0:
+        raise ValueError(f"t must be > 0, got {t}")
+    return (front_position(x, p, level, axis) - x0) / t
+
+
+def equivalent_front_position(x, p, p_high, x0=None, axis=0):
+    """Front of the exact step with the same area: x0 + integral(p dx) / p_high.
+
+    Insensitive to dispersive ripples and noise (they carry no net area), so for a linear
+    dispersive scheme it travels at the long-wave speed, where the half-level crossing of
+    `front_position` lags by the front's spread. Integrates the sorted samples with the
+    trapezoid rule, holding the first value down to x0 (the wall; default: the first sample).
+    Valid while nothing but the one front lies in the samples."""
+    xs, ps = _profile(_coord(x, axis), p)
+    x0 = xs[0] if x0 is None else float(x0)
+    if x0 > xs[0]:
+        raise ValueError(f"x0 = {x0} lies inside the samples (first at {xs[0]})")
+    if p_high == 0:
+        raise ValueError("p_high = 0: no step")
+    area = np.sum(0.5 * (ps[1:] + ps[:-1]) * np.diff(xs)) + ps[0] * (xs[0] - x0)
+    return float(x0 + area / p_high)
+
+
+# ---------------------------------------------------------------- convergence
+def _positive_pairs(h_values, errors):
+    h = np.asarray(h_values, dtype=float).ravel()
+    e = np.asarray(errors, dtype=float).ravel()
+    if h.size != e.size or h.size < 2:
+        raise ValueError(f"need >= 2 matching (h, error) pairs, got {h.size} and {e.size}")
+    if np.any(h <= 0) or np.any(e <= 0):
+        raise ValueError("resolutions and errors must be > 0 for a log-log order")
+    return h, e
+
+
+def observed_order(h_values, errors):
+    """Order between successive resolutions: log(e_i / e_{i+1}) / log(h_i / h_{i+1})."""
+    h, e = _positive_pairs(h_values, errors)
+    return np.log(e[:-1] / e[1:]) / np.log(h[:-1] / h[1:])
+
+
+def fit_order(h_values, errors):
+    """Least-squares slope of log(error) against log(h)."""
+    h, e = _positive_pairs(h_values, errors)
+    return float(np.polyfit(np.log(h), np.log(e), 1)[0])
+
+
+# ---------------------------------------------------------------- common points (1-D)
+def _src_profile(x_src, f_src):
+    xs, fs = _profile(_coord(x_src, 0), np.asarray(f_src, dtype=float).ravel())
+    if xs.size == 0:
+        raise ValueError("no finite source samples to interpolate")
+    return xs, fs
+
+
+def _dst(x_dst):
+    x = np.asarray(x_dst, dtype=float)
+    return x[:, 0] if x.ndim == 2 else x
+
+
+def sample_1d(x_src, f_src, x_dst, extrapolate=False):
+    """Linear interpolation of samples (x_src, f_src) at x_dst, e.g. SPH particles onto a
+    reference grid. Points outside the source range get nan unless `extrapolate` (then the end
+    values are held), so edge differences are never hidden."""
+    xs, fs = _src_profile(x_src, f_src)
+    xd = _dst(x_dst)
+    out = np.interp(xd, xs, fs)
+    if not extrapolate:
+        out = np.where((xd < xs[0]) | (xd > xs[-1]), np.nan, out)
+    return out
+
+
+def nearest_interp_1d(x_src, f_src, x_dst, extrapolate=False):
+    """Value of the nearest source sample at each x_dst (ties go to the left sample);
+    nan outside the source range unless `extrapolate`."""
+    xs, fs = _src_profile(x_src, f_src)
+    xd = _dst(x_dst)
+    if xs.size == 1:
+        out = np.full(xd.shape, fs[0])
+    else:
+        right = np.clip(np.searchsorted(xs, xd), 1, xs.size - 1)
+        left = right - 1
+        pick = np.where(np.abs(xd - xs[left]) <= np.abs(xs[right] - xd), left, right)
+        out = fs[pick]
+    if not extrapolate:
+        out = np.where((xd < xs[0]) | (xd > xs[-1]), np.nan, out)
+    return out

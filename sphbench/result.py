@@ -1,0 +1,150 @@
+"""Results of one run, and their on-disk format (readable with numpy / pandas / json alone).
+
+A run directory holds:
+  meta.json           method, scene (name, file, full table), settings, cost (wall_time_s,
+                      compile_time_s, steps, dof), diagnostics summary, versions, status
+                      ("ok" | "unstable" | "running"), message, and the list of snapshots
+  snapshot_NNN.npz    t (s), x (N, dim) sample points [m], p (N,) gauge pressure p - p0 [Pa],
+                      v (N, dim) [m/s], optional rho, u (SPH) and, for each recorded line k,
+                      line{k}_x (n, dim) and line{k}_p (n,)
+  probes.csv          t and one gauge-pressure column per probe point (p0, p1, ...) [Pa]
+  diagnostics.csv     t and the method's health / conservation quantities
+
+Every file is written atomically (temporary file, then rename); snapshots are written as they
+are produced, so a run stopped by a guard keeps what it had finished.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+
+@dataclass
+class Snapshot:
+    t: float
+    x: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    extra: dict = field(default_factory=dict)     # rho, u, line{k}_x, line{k}_p ...
+
+    def arrays(self):
+        return {"t": np.float64(self.t), "x": self.x, "p": self.p, "v": self.v, **self.extra}
+
+
+@dataclass
+class Result:
+    method: str
+    scene: str
+    settings: dict
+    snapshots: list = field(default_factory=list)
+    probes: pd.DataFrame | None = None
+    diagnostics: pd.DataFrame | None = None
+    cost: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def snapshot_at(self, t, tol=1e-9):
+        for s in self.snapshots:
+            if abs(s.t - t) <= tol * max(1.0, abs(t)):
+                return s
+        raise KeyError(f"no snapshot at t = {t} (have {[s.t for s in self.snapshots]})")
+
+
+def versions():
+    import numba
+    import scipy
+
+    from . import __version__
+    return {"sphbench": __version__, "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__, "scipy": scipy.__version__}
+
+
+def _atomic_write(path, writer):
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        writer(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def atomic_write_text(path, text):
+    def w(tmp):
+        with open(tmp, "w") as f:
+            f.write(text)
+    _atomic_write(path, w)
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return obj
+
+
+class RunWriter:
+    """Streams one run to a directory; `None` directory means keep everything in memory."""
+
+    def __init__(self, directory):
+        self.dir = Path(directory) if directory is not None else None
+        self.count = 0
+        if self.dir is not None:
+            self.dir.mkdir(parents=True, exist_ok=True)
+
+    def snapshot(self, snap: Snapshot):
+        if self.dir is not None:
+            name = self.dir / f"snapshot_{self.count:03d}.npz"
+
+            def w(tmp):
+                with open(tmp, "wb") as f:
+                    np.savez(f, **snap.arrays())
+            _atomic_write(name, w)
+        self.count += 1
+
+    def finish(self, result: Result, status="ok", message=""):
+        if self.dir is None:
+            return
+        for attr, fname in (("probes", "probes.csv"), ("diagnostics", "diagnostics.csv")):
+            df = getattr(result, attr)
+            if df is not None:
+                _atomic_write(self.dir / fname, lambda tmp, df=df: df.to_csv(tmp, index=False))
+        meta = {
+            "method": result.method, "scene": result.scene, "settings": result.settings,
+            "cost": result.cost, "status": status, "message": message,
+            "snapshots": [{"t": s.t, "file": f"snapshot_{i:03d}.npz"}
+                          for i, s in enumerate(result.snapshots)],
+            "versions": versions(), **result.meta,
+        }
+        atomic_write_text(self.dir / "meta.json", json.dumps(_jsonable(meta), indent=2))
+
+
+def load_result(directory):
+    d = Path(directory)
+    meta = json.loads((d / "meta.json").read_text())
+    snaps = []
+    for entry in meta["snapshots"]:
+        with np.load(d / entry["file"]) as z:
+            arr = {k: z[k] for k in z.files}
+        t = float(arr.pop("t"))
+        x, p, v = arr.pop("x"), arr.pop("p"), arr.pop("v")
+        snaps.append(Snapshot(t, x, p, v, arr))
+    probes = pd.read_csv(d / "probes.csv") if (d / "probes.csv").exists() else None
+    diag = pd.read_csv(d / "diagnostics.csv") if (d / "diagnostics.csv").exists() else None
+    extra = {k: v for k, v in meta.items()
+             if k not in ("method", "scene", "settings", "cost", "snapshots")}
+    return Result(meta["method"], meta["scene"], meta["settings"], snaps, probes, diag,
+                  meta["cost"], extra)

@@ -1,0 +1,296 @@
+"""Scenes: what happens, independent of any method. Loaded from TOML, validated on load.
+
+A scene says the domain, the medium, the initial state, the sources (pistons), the wall on
+each side, the end time and what to record. Method settings (resolution, kernel, time step)
+live apart, in `sphbench.settings`.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .config import Table
+from .errors import ConfigError
+
+AXES = "xyz"
+WALL_TYPES = ("rigid", "piston", "periodic")
+PROFILES = ("rest", "gaussian_velocity", "gaussian_pressure", "standing_mode")
+HISTORIES = ("step", "sine")
+
+
+def side_names(dim):
+    return [f"{AXES[a]}_{end}" for a in range(dim) for end in ("lower", "upper")]
+
+
+@dataclass(frozen=True)
+class Medium:
+    """Ideal gas at rest: p0 = (gamma - 1) rho0 u0, c = sqrt(gamma (gamma - 1) u0)."""
+    gamma: float
+    rho0: float
+    u0: float
+
+    @property
+    def p0(self):
+        return (self.gamma - 1.0) * self.rho0 * self.u0
+
+    @property
+    def c(self):
+        return math.sqrt(self.gamma * (self.gamma - 1.0) * self.u0)
+
+    @property
+    def impedance(self):
+        """rho0 c = gamma p0 / c."""
+        return self.rho0 * self.c
+
+
+@dataclass(frozen=True)
+class Piston:
+    """A wall moving along its normal with a prescribed velocity history (into the domain > 0)."""
+    wall: str
+    history: str
+    v0: float
+    t_start: float = 0.0
+    frequency: float = 0.0
+
+    @property
+    def axis(self):
+        return AXES.index(self.wall[0])
+
+    @property
+    def inward(self):
+        """+1 for a lower wall (moves towards +axis), -1 for an upper wall."""
+        return 1.0 if self.wall.endswith("lower") else -1.0
+
+    def velocity(self, t):
+        """Speed into the domain at time(s) t."""
+        t = np.asarray(t, dtype=float)
+        tau = t - self.t_start
+        if self.history == "step":
+            out = np.where(tau >= 0.0, self.v0, 0.0)
+        else:
+            out = np.where(tau >= 0.0, self.v0 * np.sin(2 * np.pi * self.frequency * tau), 0.0)
+        return out if out.ndim else float(out)
+
+    def displacement(self, t):
+        """Distance moved into the domain since t = 0."""
+        t = np.asarray(t, dtype=float)
+        tau = np.maximum(t - self.t_start, 0.0)
+        if self.history == "step":
+            out = self.v0 * tau
+        else:
+            w = 2 * np.pi * self.frequency
+            out = self.v0 * (1.0 - np.cos(w * tau)) / w
+        return out if out.ndim else float(out)
+
+
+@dataclass(frozen=True)
+class Initial:
+    """Initial acoustic state as a named profile; evaluated on any points."""
+    profile: str
+    params: dict = field(default_factory=dict)
+
+    def fields(self, x, scene):
+        """Velocity (N, dim) and gauge pressure (N,) at points x (N, dim)."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        n, dim = x.shape
+        v = np.zeros((n, dim))
+        p = np.zeros(n)
+        prm = self.params
+        if self.profile in ("gaussian_velocity", "gaussian_pressure"):
+            g = np.exp(-np.sum(((x - np.asarray(prm["center"])) / prm["width"]) ** 2, axis=1))
+            if self.profile == "gaussian_velocity":
+                v = g[:, None] * np.asarray(prm["amplitude"])[None, :]
+            else:
+                p = prm["amplitude"] * g
+        elif self.profile == "standing_mode":
+            p = np.full(n, prm["amplitude"])
+            for a in range(dim):
+                k = prm["mode"][a] * np.pi / scene.length[a]
+                p = p * np.cos(k * (x[:, a] - scene.lower[a]))
+        return v, p
+
+
+@dataclass(frozen=True)
+class Line:
+    start: tuple
+    end: tuple
+    n: int
+
+    def points(self):
+        s = np.linspace(0.0, 1.0, self.n)[:, None]
+        return np.asarray(self.start) + s * (np.asarray(self.end) - np.asarray(self.start))
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    description: str
+    dim: int
+    lower: tuple
+    upper: tuple
+    medium: Medium
+    initial: Initial
+    walls: dict
+    pistons: tuple
+    t_end: float
+    snapshots: tuple
+    probes: tuple
+    lines: tuple
+    source: str = "<scene>"
+    raw: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def length(self):
+        return tuple(u - l for l, u in zip(self.lower, self.upper))
+
+    def wall(self, axis, end):
+        return self.walls[f"{AXES[axis]}_{end}"]
+
+    def piston_on(self, side):
+        for p in self.pistons:
+            if p.wall == side:
+                return p
+        return None
+
+    @property
+    def effects(self):
+        """Physical effects this scene contains; methods simulate these and nothing else."""
+        eff = []
+        if self.pistons:
+            eff.append("moving_wall")
+        if any(w == "rigid" or w == "piston" for w in self.walls.values()):
+            eff.append("rigid_wall")
+        if any(w == "periodic" for w in self.walls.values()):
+            eff.append("periodic")
+        if self.initial.profile != "rest":
+            eff.append("initial_disturbance")
+        return tuple(eff)
+
+
+def load_scene(path):
+    """Read and validate a scene file; every problem raises ConfigError naming file and key."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(str(path), "<file>", str(path), "scene file does not exist")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), "<file>", str(path), f"not valid TOML: {exc}") from None
+    return scene_from_dict(data, str(path))
+
+
+def scene_from_dict(data, source="<scene>"):
+    root = Table(data, source)
+    head = root.table("scene")
+    name = head.string("name")
+    description = head.string("description", "")
+    dim = head.number("dim", integer=True, lo=1, hi=3)
+    head.finish()
+
+    dom = root.table("domain")
+    lower = dom.vector("lower", dim)
+    upper = dom.vector("upper", dim)
+    for a in range(dim):
+        if upper[a] - lower[a] <= 0:
+            dom.fail("upper", list(upper), f"each upper bound must exceed lower ({list(lower)}): "
+                                           "the domain length must be > 0")
+    dom.finish()
+
+    med = root.table("medium")
+    medium = Medium(gamma=med.number("gamma", lo=1.0 + 1e-9),
+                    rho0=med.number("rho0", positive=True),
+                    u0=med.number("u0", positive=True))
+    med.finish()
+
+    ini = root.table("initial")
+    profile = ini.string("profile", choices=PROFILES)
+    params = {}
+    if profile in ("gaussian_velocity", "gaussian_pressure"):
+        params["center"] = ini.vector("center", dim)
+        params["width"] = ini.number("width", positive=True)
+        if profile == "gaussian_velocity":
+            params["amplitude"] = ini.vector("amplitude", dim)
+        else:
+            params["amplitude"] = ini.number("amplitude")
+    elif profile == "standing_mode":
+        mode = ini.raw("mode")
+        if (not isinstance(mode, list) or len(mode) != dim
+                or not all(isinstance(m, int) and not isinstance(m, bool) and m >= 0 for m in mode)):
+            ini.fail("mode", mode, f"must be a list of {dim} integers >= 0")
+        params["mode"] = tuple(mode)
+        params["amplitude"] = ini.number("amplitude")
+    ini.finish()
+
+    wt = root.table("walls")
+    walls = {s: wt.string(s, "rigid", choices=WALL_TYPES) for s in side_names(dim)}
+    wt.finish()
+    for a in range(dim):
+        lo_w, hi_w = walls[f"{AXES[a]}_lower"], walls[f"{AXES[a]}_upper"]
+        if (lo_w == "periodic") != (hi_w == "periodic"):
+            wt.fail(f"{AXES[a]}_upper", hi_w, f"periodic walls come in pairs: {AXES[a]}_lower is "
+                                               f"{lo_w!r}, so both must be 'periodic' or neither")
+
+    pistons = []
+    raw_sources = root.raw("sources", [])
+    if not isinstance(raw_sources, list):
+        root.fail("sources", raw_sources, "must be an array of tables ([[sources]])")
+    for i, item in enumerate(raw_sources):
+        st = Table(item, source, f"sources[{i}].")
+        st.string("type", choices=("piston",))
+        wall = st.string("wall", choices=side_names(dim))
+        history = st.string("history", choices=HISTORIES)
+        v0 = st.number("v0")
+        t_start = st.number("t_start", 0.0, nonneg=True)
+        freq = st.number("frequency", positive=True) if history == "sine" else 0.0
+        st.finish()
+        if walls[wall] != "piston":
+            st.fail("wall", wall, f"[walls] {wall} is {walls[wall]!r}; a piston source needs "
+                                  f"{wall} = \"piston\"")
+        pistons.append(Piston(wall, history, v0, t_start, freq))
+    for s, w in walls.items():
+        if w == "piston" and not any(p.wall == s for p in pistons):
+            wt.fail(s, w, "a piston wall needs a [[sources]] entry with type = \"piston\" "
+                          f"and wall = \"{s}\"")
+
+    tt = root.table("time")
+    t_end = tt.number("end", positive=True)
+    tt.finish()
+
+    rec = root.table("record", {})
+    snaps = rec.raw("snapshots", [t_end])
+    if (not isinstance(snaps, list) or not snaps
+            or not all(isinstance(t, (int, float)) and not isinstance(t, bool) for t in snaps)):
+        rec.fail("snapshots", snaps, "must be a non-empty list of times in seconds")
+    for t in snaps:
+        if not 0.0 <= t <= t_end * (1 + 1e-12):
+            rec.fail("snapshots", snaps, f"every time must lie in [0, time.end = {t_end}]")
+    snaps = tuple(sorted(float(t) for t in snaps))
+    probes = rec.raw("probes", [])
+    if not isinstance(probes, list):
+        rec.fail("probes", probes, "must be a list of points")
+    for pt in probes:
+        if (not isinstance(pt, list) or len(pt) != dim
+                or not all(lower[a] <= pt[a] <= upper[a] for a in range(dim))):
+            rec.fail("probes", probes, f"each probe must be a list of {dim} coordinates inside "
+                                       f"the domain {list(lower)} .. {list(upper)}")
+    probes = tuple(tuple(float(v) for v in pt) for pt in probes)
+    lines = []
+    raw_lines = rec.raw("lines", [])
+    if not isinstance(raw_lines, list):
+        rec.fail("lines", raw_lines, "must be an array of tables ([[record.lines]])")
+    for i, item in enumerate(raw_lines):
+        lt = Table(item, source, f"record.lines[{i}].")
+        ln = Line(lt.vector("start", dim), lt.vector("end", dim), lt.number("n", integer=True, lo=2))
+        lt.finish()
+        lines.append(ln)
+    rec.finish()
+    root.finish()
+
+    return Scene(name=name, description=description, dim=dim, lower=lower, upper=upper,
+                 medium=medium, initial=Initial(profile, params), walls=walls,
+                 pistons=tuple(pistons), t_end=t_end, snapshots=snaps, probes=probes,
+                 lines=tuple(lines), source=source, raw=data)

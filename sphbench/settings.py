@@ -1,0 +1,143 @@
+"""Method settings: how a scene is discretised. Kept apart from scenes, overridable.
+
+Each method declares a schema (name, kind, default, allowed values). Settings come from the
+schema defaults, then settings tables (a settings file or a study's series), then command-line
+overrides of the form ``method.key=value`` (the value is read as TOML, e.g. ``sph.h=1.5e-3``).
+"""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from .config import Table
+from .errors import ConfigError
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Option:
+    name: str
+    kind: str            # "number", "int", "bool", "string"
+    default: object = REQUIRED
+    doc: str = ""
+    choices: tuple = ()
+    positive: bool = False
+    nonneg: bool = False
+    optional: bool = False   # None allowed (value derived by the method)
+
+
+SCHEMAS = {
+    "sph": (
+        Option("spacing", "number", doc="initial particle spacing s [m]", positive=True),
+        Option("h", "number", doc="smoothing length [m]", positive=True),
+        Option("kernel", "string", "cubic_spline", "smoothing kernel",
+               choices=("cubic_spline", "wendland_c2", "quintic_spline")),
+        Option("boundary", "string", "mirror", "wall treatment for rigid and piston walls",
+               choices=("mirror", "fixed_layers")),
+        Option("fixed_layers", "int", 3, "rows of fixed particles per wall (boundary = fixed_layers)",
+               positive=True),
+        Option("dt", "number", None, "time step [s]; default: half the stability limit",
+               positive=True, optional=True),
+        Option("integrator", "string", "leapfrog", "time integration", choices=("leapfrog",)),
+        Option("alpha", "number", 0.0, "Monaghan artificial viscosity alpha", nonneg=True),
+        Option("beta", "number", 0.0, "Monaghan artificial viscosity beta", nonneg=True),
+        Option("eta2", "number", 0.01, "eta^2 / h^2 in the viscosity denominator", positive=True),
+        Option("background_pressure", "bool", False,
+               "subtract p0 in the momentum equation (p - p0)"),
+        Option("mass", "number", None, "particle mass [kg]; default rho0 * spacing^dim",
+               positive=True, optional=True),
+        Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
+    ),
+    "fdtd": (
+        Option("dx", "number", doc="grid spacing [m]", positive=True),
+        Option("dt", "number", None, "time step [s]; default: half the CFL limit",
+               positive=True, optional=True),
+        Option("c", "number", None, "wave speed override [m/s]; default from the medium",
+               positive=True, optional=True),
+        Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
+    ),
+    "exact": (
+        Option("spacing", "number", None, "sampling spacing [m]; default: 400 points per axis",
+               positive=True, optional=True),
+    ),
+}
+
+
+def methods():
+    return tuple(SCHEMAS)
+
+
+def _check(opt, value, source, key):
+    if value is None and opt.optional:
+        return None
+    t = Table({opt.name: value}, source, key[: -len(opt.name)])
+    if opt.kind == "number":
+        return t.number(opt.name, positive=opt.positive, nonneg=opt.nonneg)
+    if opt.kind == "int":
+        return t.number(opt.name, integer=True, positive=opt.positive, nonneg=opt.nonneg)
+    if opt.kind == "bool":
+        return t.boolean(opt.name)
+    return t.string(opt.name, choices=opt.choices or None)
+
+
+def parse_override(text):
+    """'sph.h=1.5e-3' -> ('sph', 'h', 0.0015). The value is read as TOML, else as a string."""
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise ConfigError("--set", text, text, "overrides look like method.key=value, "
+                                              "e.g. sph.h=1.5e-3")
+    lhs, rhs = text.split("=", 1)
+    method, key = lhs.strip().split(".", 1)
+    try:
+        value = tomllib.loads(f"v = {rhs.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = rhs.strip()
+    return method, key, value
+
+
+def resolve(method, layers=(), overrides=()):
+    """Merge defaults <- layers [(source, dict)] <- overrides ['sph.h=...'] into a checked dict."""
+    if method not in SCHEMAS:
+        raise ConfigError("<method>", "method", method, f"allowed: {', '.join(SCHEMAS)}")
+    schema = {o.name: o for o in SCHEMAS[method]}
+    values, origin = {}, {}
+    entries = list(layers)
+    for text in overrides:
+        m, key, value = parse_override(text)
+        if m != method:
+            continue
+        entries.append(("--set", {key: value}))
+    for source, table in entries:
+        for key, value in table.items():
+            if key not in schema:
+                raise ConfigError(source, f"{method}.{key}", value,
+                                  f"unknown setting; allowed: {', '.join(schema)}")
+            values[key] = _check(schema[key], value, source, f"{method}.{key}")
+            origin[key] = source
+    for name, opt in schema.items():
+        if name not in values:
+            if opt.default is REQUIRED:
+                src = entries[-1][0] if entries else "<settings>"
+                raise ConfigError(src, f"{method}.{name}", "<missing>",
+                                  f"required setting ({opt.doc})")
+            values[name] = opt.default
+    return values
+
+
+def load_settings_file(path):
+    """A settings file holds one table per method: [sph], [fdtd] ...; returns {method: (src, dict)}."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(str(path), "<file>", str(path), "settings file does not exist")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), "<file>", str(path), f"not valid TOML: {exc}") from None
+    out = {}
+    for method, table in data.items():
+        if method not in SCHEMAS or not isinstance(table, dict):
+            raise ConfigError(str(path), method, table,
+                              f"settings files hold one table per method: {', '.join(SCHEMAS)}")
+        out[method] = (str(path), table)
+    return out

@@ -1,0 +1,84 @@
+"""A tiny fake method for the study and CLI tests: instant, counts its runs, can fail on cue.
+
+`install(monkeypatch)` registers it as method "fake" (module registry and settings schema).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from sphbench import methods, settings
+from sphbench.errors import ConfigError, UnstableRunError
+from sphbench.result import Result, RunWriter, Snapshot
+from sphbench.settings import Option
+
+H_MAX = 0.01     # check() rejects larger h: a method-level rule the schema cannot express
+
+SCHEMA = (
+    Option("h", "number", doc="length [m]", positive=True),
+    Option("n", "int", 8, "sample points", positive=True),
+    Option("mode", "string", "a", "a switch", choices=("a", "b")),
+    Option("dt", "number", None, "time step [s]", positive=True, optional=True),
+)
+
+CALLS = []                                   # settings of every run() call, in order
+CONTROL = {"interrupt_on": None,             # raise KeyboardInterrupt on this call number (1-based)
+           "unstable_h": ()}                 # h values whose run stops with UnstableRunError
+
+SCENE = """
+[scene]
+name = "tiny"
+dim = 1
+[domain]
+lower = [0.0]
+upper = [1.0]
+[medium]
+gamma = 1.4
+rho0 = 1.0
+u0 = 253300.0
+[initial]
+profile = "rest"
+[walls]
+x_lower = "rigid"
+x_upper = "rigid"
+[time]
+end = 1.0e-3
+[record]
+snapshots = [5.0e-4, 1.0e-3]
+probes = [[0.5]]
+"""
+
+
+def install(monkeypatch):
+    monkeypatch.setitem(methods._MODULES, "fake", __name__)
+    monkeypatch.setitem(settings.SCHEMAS, "fake", SCHEMA)
+    CALLS.clear()
+    CONTROL.update(interrupt_on=None, unstable_h=())
+
+
+def check(scene, s):
+    if s["h"] > H_MAX:
+        raise ConfigError("<settings>", "fake.h", s["h"], f"must be <= {H_MAX} for this method")
+
+
+def _snapshot(scene, s, t):
+    x = np.linspace(scene.lower[0], scene.upper[0], s["n"])[:, None]
+    return Snapshot(t, x, np.sin(x[:, 0] / s["h"]) * t, np.zeros_like(x))
+
+
+def run(scene, s, out_dir=None, progress=False):
+    CALLS.append(dict(s))
+    if CONTROL["interrupt_on"] == len(CALLS):
+        raise KeyboardInterrupt
+    writer = RunWriter(out_dir)
+    snaps = []
+    for t in scene.snapshots:
+        snaps.append(_snapshot(scene, s, t))
+        writer.snapshot(snaps[-1])
+        if s["h"] in CONTROL["unstable_h"]:
+            raise UnstableRunError(f"fake guard: pressure blew up at t = {t}")
+    probes = pd.DataFrame({"t": list(scene.snapshots), "p0": [0.0] * len(snaps)})
+    cost = {"wall_time_s": 0.01, "compile_time_s": 0.0, "steps": 10, "dof": s["n"]}
+    result = Result("fake", scene.name, dict(s), snaps, probes, None, cost)
+    writer.finish(result)
+    return result

@@ -1,0 +1,59 @@
+"""Conservation laws of the SPH solver over 1000 steps.
+
+Tolerances (stated, checked):
+- mass: the particle masses never change, so the total is exact (to round-off);
+- momentum in a periodic box (no wall acts): the pair forces are antisymmetric, so the total
+  stays at round-off, |P| <= 1e-10 * sum(m |v|);
+- total energy sum m (u + v^2/2) in a closed box: the leapfrog's error, relative to the largest
+  kinetic energy of the run, below 2 % in 1-D and 0.1 % in 2-D at dt = 5e-7 s (c dt / h = 0.15),
+  and falling at least 3.5x when dt halves (second order or better; measured ~8x);
+- with background-pressure subtraction the momentum equation drops the p0 terms that the
+  energy equation keeps, so the conserved quantity is E + p0 * sum(m / rho) (the work against the
+  background): checked the same way, below 5 % (1-D) and 10 % (2-D) at dt = 5e-7 s (measured 3.2 %
+  and 6.1 %), falling ~8x per halving of dt.
+"""
+import numpy as np
+import pytest
+
+from sphbench.methods.sph import solver
+from tests.sph_helpers import box_scene, sph_settings
+
+
+def _energy_error(dim, walls, dt, bg=False):
+    steps = int(round(1000 * 5e-7 / dt))
+    r = solver.run(box_scene(dim, walls, steps=steps, dt=dt),
+                   sph_settings(dt=dt, background_pressure=bg, guard_interval=10))
+    d = r.diagnostics
+    E = d.total_energy.to_numpy()
+    if bg:
+        E = E + 101320.0 * d.volume.to_numpy()
+    return np.max(np.abs(E - E[0])) / d.kinetic_energy.max(), r
+
+
+@pytest.mark.parametrize("dim,bg,tol", [(1, False, 0.02), (2, False, 1e-3),
+                                        (1, True, 0.05), (2, True, 0.1)])
+def test_total_energy_in_closed_box(dim, bg, tol):
+    err, r = _energy_error(dim, "rigid", 5e-7, bg)
+    assert r.cost["steps"] == 1000
+    assert err < tol
+    err_half, _ = _energy_error(dim, "rigid", 2.5e-7, bg)
+    assert err_half < err / 3.5
+    d = r.diagnostics
+    assert np.all(d.mass.to_numpy() == d.mass.iloc[0])
+
+
+# In 2-D, full pressure on a square lattice is unstable for h/s = 1.3 (a transverse lattice mode
+# grows from step ~800; tests/test_sph_stability.py pins it), so that case runs at h/s = 1.2.
+@pytest.mark.parametrize("dim,bg,h", [(1, False, 1.3e-3), (1, True, 1.3e-3),
+                                      (2, False, 1.2e-3), (2, True, 1.3e-3)])
+def test_momentum_in_periodic_box(dim, bg, h):
+    profile = {"profile": "gaussian_velocity", "amplitude": [0.3, -0.2][:dim],
+               "center": [0.008] * dim, "width": 0.003}
+    r = solver.run(box_scene(dim, "periodic", profile=profile),
+                   sph_settings(h=h, background_pressure=bg, guard_interval=50))
+    d = r.diagnostics
+    scale = d.mass.iloc[0] * 0.3
+    mom = d[[c for c in d.columns if c.startswith("momentum_")]].to_numpy()
+    assert r.cost["steps"] == 1000
+    assert np.max(np.abs(mom - mom[0])) <= 1e-10 * scale
+    assert np.max(np.abs(mom[0])) > 1e-3 * scale   # the box does carry momentum
