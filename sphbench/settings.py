@@ -59,7 +59,9 @@ SCHEMAS = {
         Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
     ),
     "exact": (
-        Option("spacing", "number", None, "sampling spacing [m]; default: 400 points per axis",
+        Option("spacing", "number", None, "sampling spacing [m]; default: 400 points per axis "
+               "in 1-D and 2-D, 100 in 3-D", positive=True, optional=True),
+        Option("c", "number", None, "wave speed override [m/s]; default from the medium",
                positive=True, optional=True),
     ),
 }

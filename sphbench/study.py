@@ -320,13 +320,21 @@ def canonical_json(obj):
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=_json_default)
 
 
+# Code that decides what a run computes; analyses, reports and the CLI only read results, so
+# changing them keeps the cache.
+RUN_CODE = ("methods", "kernels.py", "scene.py", "settings.py", "config.py", "result.py",
+            "errors.py")
+
+
 @functools.lru_cache(maxsize=None)
 def code_version():
-    """sha256 of every sphbench/**/*.py (paths and contents): a code change invalidates the cache."""
+    """sha256 of the code that computes runs (paths and contents): changing it invalidates the
+    cache."""
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
     for f in sorted(root.rglob("*.py")):
-        if "__pycache__" in f.parts:
+        rel = f.relative_to(root)
+        if "__pycache__" in f.parts or rel.parts[0] not in RUN_CODE:
             continue
         h.update(f.relative_to(root).as_posix().encode() + b"\0")
         h.update(f.read_bytes() + b"\0")

@@ -115,13 +115,6 @@ def test_study_by_name_and_path(tmp_path, capsys):
     assert (tmp_path / "r2" / "mini" / "results.csv").is_file()
 
 
-def test_bench_delegates_or_says_missing(capsys):
-    if importlib.util.find_spec("sphbench.bench") is not None:
-        pytest.skip("sphbench.bench exists; its own tests cover it")
-    assert sphbench("bench", "--dims", "1", "2", "--max-particles", "1000") == 2
-    assert "sphbench.bench is missing" in capsys.readouterr().err
-
-
 def test_bench_passes_parsed_options(monkeypatch):
     import types
     got = {}

@@ -50,6 +50,10 @@ def case_metrics(case, result, study):
     c18 = metrics.wave_speed_eq18(p_high, med.gamma, med.p0, piston.v0)
     x_wall = scene.lower[0] + piston.displacement(t)
     c_front = metrics.front_speed(x, p, t, level=0.5 * plateau, x0=x_wall)
+    # the front of the exact step with the same area: blind to ripples, moves at c_f
+    # (grid methods have a node on the wall's start position, behind the moved wall)
+    x0 = min(x_wall, float(x.min()))
+    c_area = (metrics.equivalent_front_position(x, p, plateau, x0=x0) - x0) / t
     out = {
         "h_mm": case.settings["h"] * 1e3 if case.method == "sph" else math.nan,
         "h_over_s": (case.settings["h"] / case.settings["spacing"]
@@ -60,6 +64,8 @@ def case_metrics(case, result, study):
         "wave_speed_rel_error": c18 / med.c - 1.0,
         "front_speed_m_s": c_front,
         "front_speed_rel_error": c_front / med.c - 1.0,
+        "area_front_speed_m_s": c_area,
+        "area_front_speed_rel_error": c_area / med.c - 1.0,
         "l2_rel_error": metrics.rel_l2(p, p_ex),
         "linf_rel_error": metrics.rel_linf(p, p_ex),
     }
@@ -68,6 +74,8 @@ def case_metrics(case, result, study):
         pred = dispersion.eq18_speed_prediction(case.settings["kernel"], out["h_over_s"], form,
                                                 med)
         out["predicted_wave_speed_rel_error"] = pred / med.c - 1.0
+        c_long = dispersion.long_wave_speed(case.settings["kernel"], out["h_over_s"], form, med)
+        out["predicted_front_speed_rel_error"] = c_long / med.c - 1.0
     return out
 
 
@@ -125,6 +133,10 @@ def figure_wave_speed(study, table, results, out_dir):
                 for hs in hs_fine]
         ax.plot(hs_fine, 100 * np.asarray(pred), "-", color=col, lw=1,
                 label=f"{series}: Eq. 18, lattice dispersion prediction")
+        front = [dispersion.long_wave_speed("cubic_spline", hs, form, med) / med.c - 1
+                 for hs in hs_fine]
+        ax.plot(hs_fine, 100 * np.asarray(front), ":", color=col, lw=1,
+                label=f"{series}: front (long-wave speed), lattice prediction")
     ax.axhline(0, color="k", lw=0.6)
     ax.set_xlabel("relative smoothing length h / s [-]")
     ax.set_ylabel("relative wave-speed error [%]")
@@ -172,6 +184,11 @@ def _row(rows, hs):
     return None if sel.empty else sel.iloc[0]
 
 
+def _verdict(parts):
+    """'yes' when every part of a claim holds, 'no' when none does, else 'partly'."""
+    return "yes" if all(parts) else ("no" if not any(parts) else "partly")
+
+
 def claims(table):
     """Each claim of §3.2 beside what was measured (full-pressure series, the paper's)."""
     rows = table[(table.series == FULL) & (table.status == "ok")].sort_values("h_over_s")
@@ -184,18 +201,19 @@ def claims(table):
     best_c = rows.iloc[int(np.argmin(err))]
     r1 = _row(rows, 1.0)
     if r1 is not None:
-        out.append({"claim": "h = s agrees best with the analytical solution (Fig. 4a)",
+        out.append({"id": "sl-h-equals-s-best",
                     "measured": f"h = s: L2 {r1.l2_rel_error:.4f}, |c err| "
                                 f"{abs(r1.wave_speed_rel_error):.2%}; lowest L2 at h/s = "
                                 f"{best_l2.h_over_s:.1f} ({best_l2.l2_rel_error:.4f}), lowest "
                                 f"|c err| at h/s = {best_c.h_over_s:.1f}",
-                    "holds": bool(np.isclose(best_l2.h_over_s, 1.0))})
+                    "holds": _verdict([bool(np.isclose(best_l2.h_over_s, 1.0))])})
     r15 = _row(rows, 1.5)
     if r15 is not None:
-        out.append({"claim": "h = 1.5 mm: lower wave speed, over-estimated plateau (Fig. 4b)",
+        out.append({"id": "sl-h15-slow",
                     "measured": f"c = {r15.wave_speed_m_s:.1f} m/s ({r15.wave_speed_rel_error:+.2%}),"
                                 f" p_high {r15.p_high_rel_error:+.2%} vs exact",
-                    "holds": bool(r15.wave_speed_rel_error < 0 and r15.p_high_rel_error > 0)})
+                    "holds": _verdict([bool(r15.wave_speed_rel_error < 0),
+                                       bool(r15.p_high_rel_error > 0)])})
     integer = np.isclose(hs, np.round(hs)) & (hs >= 1)
     worst = hs[int(np.argmax(err))]
     if integer.any():
@@ -205,28 +223,67 @@ def claims(table):
         for k in np.flatnonzero(integer):
             near = (np.abs(hs - hs[k]) <= 0.3 + 1e-9) & ~integer
             local_min.append(bool(np.all(err[k] <= err[near])))
-        out.append({"claim": "errors smallest at integer multiples of s, largest at h = 1.5 s "
-                             "(Fig. 5)",
+        mean_int, mean_other = err[integer].mean(), err[~integer].mean()
+        parts = [bool(np.isclose(worst, 1.5)), bool(mean_int < mean_other), all(local_min)]
+        out.append({"id": "sl-integer-multiples",
                     "measured": f"largest |c err| at h/s = {worst:.1f} ({err.max():.2%}); "
-                                f"integer h/s local minima: {sum(local_min)} of {len(local_min)}"
-                                f" ({', '.join(f'{v:.0f}' for v, m in zip(hs[integer], local_min) if m)})",
-                    "holds": bool(np.isclose(worst, 1.5) and all(local_min))})
+                                f"mean |c err| {mean_int:.2%} at integer h/s vs {mean_other:.2%}"
+                                f" elsewhere; integer h/s that are local minima (within +-0.3): "
+                                f"{sum(local_min)} of {len(local_min)}",
+                    "holds": _verdict(parts)})
     lo, hi = err[(hs >= 1.0) & (hs <= 2.0)], err[(hs >= 4.0) & (hs <= 5.0)]
     if lo.size and hi.size:
-        out.append({"claim": "the wave speed converges to theory as h grows (Fig. 5)",
+        out.append({"id": "sl-converges-with-h",
                     "measured": f"max |c err| {lo.max():.2%} for h/s in [1, 2], "
                                 f"{hi.max():.2%} for h/s in [4, 5]",
-                    "holds": bool(hi.max() < lo.max())})
+                    "holds": _verdict([bool(hi.max() < lo.max())])})
     fd = table[(table.series == "fdtd") & (table.status == "ok")]
     if r1 is not None and not fd.empty:
         f = fd.iloc[0]
-        out.append({"claim": "SPH at h = s is more accurate than FDTD at the same resolution "
-                             "(Fig. 6)",
+        out.append({"id": "sl-sph-beats-fdtd",
                     "measured": f"rel. L2: SPH {r1.l2_rel_error:.4f}, FDTD "
                                 f"{f.l2_rel_error:.4f}; wall time SPH {r1.wall_time_s:.3g} s, "
                                 f"FDTD {f.wall_time_s:.3g} s",
-                    "holds": bool(r1.l2_rel_error < f.l2_rel_error)})
-    return pd.DataFrame(out)
+                    "holds": _verdict([bool(r1.l2_rel_error < f.l2_rel_error)])})
+    return with_claim_texts(pd.DataFrame(out))
+
+
+def with_claim_texts(df):
+    """Put the paper's words (references/hahn-negrut-2010-claims.toml) beside each id."""
+    if df.empty:
+        return df
+    ref = paper_claims()
+    df.insert(0, "claim", [f"{ref[i]['text']} (§{ref[i]['section']}"
+                           + (f", Fig. {ref[i]['figure']})" if "figure" in ref[i] else ")")
+                           for i in df["id"]])
+    return df.drop(columns="id")
+
+
+def paper_claims():
+    """The paper's claims by id, from references/ (their words, section and figure)."""
+    import tomllib
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[2] / "references" / "hahn-negrut-2010-claims.toml"
+    return {c["id"]: c for c in tomllib.loads(path.read_text())["claim"]}
+
+
+def summary(table):
+    """Bullet lines: per series, the worst and typical errors beside the typical cost."""
+    out = []
+    ok = table[table.status == "ok"]
+    for series, rows in ok.groupby("series", sort=False):
+        line = (f"- **{series}** ({len(rows)} runs): |Eq. 18 speed error| max "
+                f"{rows.wave_speed_rel_error.abs().max():.2%}, median "
+                f"{rows.wave_speed_rel_error.abs().median():.2%}; rel. L2 error min "
+                f"{rows.l2_rel_error.min():.4f}, median {rows.l2_rel_error.median():.4f}; "
+                f"median wall time {rows.wall_time_s.median():.3g} s per run "
+                f"({int(rows.steps.median())} steps, {int(rows.dof.median())} dof)")
+        if "predicted_wave_speed_rel_error" in rows and rows.predicted_wave_speed_rel_error.notna().all():
+            gap = (rows.wave_speed_rel_error - rows.predicted_wave_speed_rel_error).abs()
+            line += (f"; measured minus lattice-predicted Eq. 18 error: median {gap.median():.2%},"
+                     f" max {gap.max():.2%}")
+        out.append(line)
+    return out
 
 
 # ---------------------------------------------------------------- report
@@ -241,7 +298,8 @@ def report(study, table, results, out_dir):
     pred = dispersion.predicted_table("cubic_spline", np.round(np.arange(1.0, 5.01, 0.5), 2),
                                       "full", med)
     cols = ["series", "h_mm", "h_over_s", "p_high_Pa", "wave_speed_m_s", "wave_speed_rel_error",
-            "predicted_wave_speed_rel_error", "front_speed_m_s", "l2_rel_error",
+            "predicted_wave_speed_rel_error", "front_speed_m_s", "area_front_speed_m_s",
+            "predicted_front_speed_rel_error", "l2_rel_error",
             "linf_rel_error", "wall_time_s", "steps", "dof"]
     view = table[[c for c in cols if c in table.columns]]
     scene = study.scene
@@ -258,11 +316,15 @@ def report(study, table, results, out_dir):
         "equation uses the full p in both. EOS p = (gamma - 1) rho u, not linearised.", "",
         "Metrics: p_high = mean gauge pressure of the ten particles nearest the piston; "
         "wave_speed = gamma p0 v0 / (p_high - p0) (Eq. 18); front_speed = position where the "
-        "profile falls through half the exact plateau, divided by t; L2 / Linf errors are "
+        "profile falls through half the exact plateau, divided by t; area_front_speed = "
+        "position of the exact step with the same area (integral of p dx / plateau), divided by "
+        "t, which ignores dispersive ripples; L2 / Linf errors are "
         "relative to the exact gauge pressure (Eq. 17) at the method's own points. "
         "predicted_wave_speed_rel_error is the Eq. 18 speed that the linear dispersion relation "
         "of the discrete SPH operator on the regular lattice predicts (`sphbench.dispersion`, "
-        "no fitting).", "",
+        "no fitting), predicted_front_speed_rel_error the long-wave speed of that relation.", "",
+        "## Summary (computed from the table below)", "",
+        *summary(table), "",
         "## The paper's claims beside our measurements", "",
         markdown_table(cl) if not cl.empty else "(no SPH cases finished)", "",
         "## Figures", "",

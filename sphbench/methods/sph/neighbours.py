@@ -82,6 +82,65 @@ def count_neighbours(xs, cc_sorted, cell_start, ncell, radius):
     return out
 
 
+@nb.njit(cache=True)
+def _bounds(x):
+    n, dim = x.shape
+    lo = np.full(dim, np.inf)
+    hi = np.full(dim, -np.inf)
+    for i in range(n):
+        for d in range(dim):
+            lo[d] = min(lo[d], x[i, d])
+            hi[d] = max(hi[d], x[i, d])
+    return lo, hi
+
+
+@nb.njit(parallel=True, cache=True)
+def _cell_ids(x, origin, inv_cell, ncell):
+    """Linear cell id (x fastest) of every particle."""
+    n, dim = x.shape
+    lin = np.empty(n, dtype=np.int64)
+    for i in nb.prange(n):
+        c = 0
+        for d in range(dim - 1, -1, -1):
+            k = min(max(int((x[i, d] - origin[d]) * inv_cell), 0), ncell[d] - 1)
+            c = c * ncell[d] + k
+        lin[i] = c
+    return lin
+
+
+@nb.njit(cache=True)
+def _sort_ids(lin, ntot):
+    """Counting sort of cell ids: (order, cell_start), stable."""
+    n = lin.shape[0]
+    cell_start = np.zeros(ntot + 1, dtype=np.int64)
+    for i in range(n):
+        cell_start[lin[i] + 1] += 1
+    for c in range(ntot):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = lin[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return order, cell_start
+
+
+def cell_sort(x, cell_size):
+    """The same cells as grid_for + cell_coords + counting_sort, without the (n, 3) cell
+    coordinates: (order, cell_start, ncell)."""
+    dim = x.shape[1]
+    lo, hi = _bounds(x)
+    lo, hi = lo - 1e-12, hi + 1e-12
+    ncell = np.ones(3, dtype=np.int64)
+    origin = np.zeros(3)
+    origin[:dim] = lo
+    ncell[:dim] = np.maximum(1, np.floor((hi - lo) / cell_size).astype(np.int64) + 1)
+    lin = _cell_ids(x, origin, 1.0 / cell_size, ncell)
+    order, cell_start = _sort_ids(lin, int(ncell.prod()))
+    return order, cell_start, ncell
+
+
 def sorted_cells(x, cell_size):
     """Sort particles into cells: (order, xs, cc_sorted, cell_start, grid)."""
     origin, inv, ncell = grid_for(x, cell_size)

@@ -51,218 +51,148 @@ def _make_rhs(dim, kid, av, bg, par):
     D = CELL_DIV
     YR = D if DIM >= 2 else 0   # neighbour-cell offsets only along existing axes
     ZR = D if DIM >= 3 else 0
+    SA = DIM - 1                # slab axis: the slowest-varying axis of the cell order
 
     @nb.njit(parallel=PAR, cache=True, fastmath=False)
-    def rhs(xs, vs, rhos, Pm, Pe, cs, ms, active, cc, cell_start, ncell, h, support, sig,
+    def rhs(xs, vs, rhos, Pm, Pe, cs, ms, active, cell_start, ncell, h, support, sig,
             alpha, beta, eta2, drho, acc, du, npairs):
+        # numba's cache tells closures apart by the values their body reads: without this
+        # line the serial and parallel variants share one cache entry (the first compiled)
+        assert PAR == PAR
         n = xs.shape[0]
+        nx, ny, nz = ncell[0], ncell[1], ncell[2]
         r2max = (support * h) ** 2
         inv_h = 1.0 / h
         gfac = sig / h ** (DIM + 1)
-        nblocks = (n + BLOCK - 1) // BLOCK
-        for b in nb.prange(nblocks):
-            # candidates that pass the distance test, per particle; grown on demand
-            nbr = np.empty(512, dtype=np.int64)
-            for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-                if not active[i]:
-                    continue
-                xi0 = xs[i, 0]
-                xi1 = xs[i, 1] if DIM >= 2 else 0.0
-                xi2 = xs[i, 2] if DIM >= 3 else 0.0
-                cx, cy, cz = cc[i, 0], cc[i, 1], cc[i, 2]
-                # pass 1: branch-free compaction of the candidates within the support
-                cnt = 0
-                for dz in range(-ZR, ZR + 1):
-                    z = cz + dz
-                    if z < 0 or z >= ncell[2]:
-                        continue
-                    for dy in range(-YR, YR + 1):
-                        y = cy + dy
-                        if y < 0 or y >= ncell[1]:
-                            continue
-                        row = ncell[0] * (y + ncell[1] * z)
-                        j0 = cell_start[row + max(cx - D, 0)]
-                        j1 = cell_start[row + min(cx + D, ncell[0] - 1) + 1]
-                        if cnt + (j1 - j0) > nbr.size:
-                            grown = np.empty(2 * (cnt + j1 - j0), dtype=np.int64)
-                            grown[:cnt] = nbr[:cnt]
-                            nbr = grown
-                        for j in range(j0, j1):
+        h2eta = eta2 * h * h
+        # sums are accumulated in place (i and j of each pair), so start from zero
+        for i in nb.prange(n):
+            drho[i] = 0.0
+            du[i] = 0.0
+            for d in range(DIM):
+                acc[i, d] = 0.0
+            npairs[i] = 0
+        # Slabs of D cells along the slab axis: a pair starting in slab s writes only to slabs
+        # s and s + 1, so all even slabs run concurrently, then all odd ones. Each slab is
+        # visited in a fixed order, so the sums do not depend on the thread count.
+        nslab = max(ncell[SA] // D, 1)
+        stride = 1 if SA == 0 else (nx if SA == 1 else nx * ny)   # cells per layer
+        for phase in range(2):
+            for k in nb.prange((nslab - phase + 1) // 2):
+                s = 2 * k + phase
+                c0 = s * D * stride
+                c1 = ncell[SA] * stride if s == nslab - 1 else (s + 1) * D * stride
+                # candidates that pass the distance test, per particle; grown on demand
+                nbr = np.empty(256, dtype=np.int64)
+                for c in range(c0, c1):
+                    cx = c % nx
+                    cy = (c // nx) % ny
+                    cz = c // (nx * ny)
+                    xhi = min(cx + D, nx - 1) + 1
+                    xlo = max(cx - D, 0)
+                    for i in range(cell_start[c], cell_start[c + 1]):
+                        act_i = active[i]
+                        xi0 = xs[i, 0]
+                        xi1 = xs[i, 1] if DIM >= 2 else 0.0
+                        xi2 = xs[i, 2] if DIM >= 3 else 0.0
+                        # pass 1: branch-free compaction of the forward half of the stencil
+                        # (later particles of the own row, then whole rows above), keeping
+                        # pairs within the support with at least one active end
+                        cnt = 0
+                        for dz in range(0, ZR + 1):
+                            z = cz + dz
+                            if z >= nz:
+                                break
+                            for dy in range(-YR if dz > 0 else 0, YR + 1):
+                                y = cy + dy
+                                if y < 0 or y >= ny:
+                                    continue
+                                row = nx * (y + ny * z)
+                                j1 = cell_start[row + xhi]
+                                j0 = i + 1 if (dz == 0 and dy == 0) else cell_start[row + xlo]
+                                if cnt + (j1 - j0) > nbr.size:
+                                    grown = np.empty(2 * (cnt + j1 - j0), dtype=np.int64)
+                                    grown[:cnt] = nbr[:cnt]
+                                    nbr = grown
+                                for j in range(j0, j1):
+                                    d0 = xi0 - xs[j, 0]
+                                    r2 = d0 * d0
+                                    if DIM >= 2:
+                                        d1 = xi1 - xs[j, 1]
+                                        r2 += d1 * d1
+                                    if DIM >= 3:
+                                        d2 = xi2 - xs[j, 2]
+                                        r2 += d2 * d2
+                                    nbr[cnt] = j
+                                    cnt += (r2 < r2max) & (act_i | active[j])
+                        # pass 2: the physics of each pair, once, into both ends
+                        vi0 = vs[i, 0]
+                        vi1 = vs[i, 1] if DIM >= 2 else 0.0
+                        vi2 = vs[i, 2] if DIM >= 3 else 0.0
+                        Pmi = Pm[i]
+                        Pei = Pe[i] if BG else 0.0
+                        mi = ms[i]
+                        a0 = 0.0
+                        a1 = 0.0
+                        a2 = 0.0
+                        dr = 0.0
+                        de = 0.0
+                        nact = 0
+                        for q in range(cnt):
+                            j = nbr[q]
                             d0 = xi0 - xs[j, 0]
                             r2 = d0 * d0
+                            d1 = 0.0
+                            d2 = 0.0
                             if DIM >= 2:
                                 d1 = xi1 - xs[j, 1]
                                 r2 += d1 * d1
                             if DIM >= 3:
                                 d2 = xi2 - xs[j, 2]
                                 r2 += d2 * d2
-                            nbr[cnt] = j
-                            cnt += (r2 < r2max) & (j != i)
-                # pass 2: the physics, on neighbours only
-                vi0 = vs[i, 0]
-                vi1 = vs[i, 1] if DIM >= 2 else 0.0
-                vi2 = vs[i, 2] if DIM >= 3 else 0.0
-                Pmi = Pm[i]
-                Pei = Pe[i] if BG else 0.0
-                a0 = 0.0
-                a1 = 0.0
-                a2 = 0.0
-                dr = 0.0
-                de = 0.0
-                for k in range(cnt):
-                    j = nbr[k]
-                    d0 = xi0 - xs[j, 0]
-                    r2 = d0 * d0
-                    d1 = 0.0
-                    d2 = 0.0
-                    if DIM >= 2:
-                        d1 = xi1 - xs[j, 1]
-                        r2 += d1 * d1
-                    if DIM >= 3:
-                        d2 = xi2 - xs[j, 2]
-                        r2 += d2 * d2
-                    r = np.sqrt(r2)
-                    # grad_i W = dW/dr * x_ij / r
-                    g = gfac * shape_df(KID, r * inv_h, DIM) / r
-                    u0 = vi0 - vs[j, 0]
-                    vdotx = u0 * d0
-                    if DIM >= 2:
-                        vdotx += (vi1 - vs[j, 1]) * d1
-                    if DIM >= 3:
-                        vdotx += (vi2 - vs[j, 2]) * d2
-                    vdotg = vdotx * g
-                    mj = ms[j]
-                    pij = Pmi + Pm[j]
-                    pe = (Pei + Pe[j]) if BG else pij
-                    if AV:
-                        if vdotx < 0.0:
-                            mu = h * vdotx / (r2 + eta2 * h * h)
-                            visc = (-alpha * 0.5 * (cs[i] + cs[j]) * mu + beta * mu * mu) \
-                                / (0.5 * (rhos[i] + rhos[j]))
-                            pij += visc
-                            pe += visc
-                    dr += mj * vdotg
-                    de += 0.5 * mj * pe * vdotg
-                    f = mj * pij * g
-                    a0 -= f * d0
-                    if DIM >= 2:
-                        a1 -= f * d1
-                    if DIM >= 3:
-                        a2 -= f * d2
-                drho[i] = dr
-                du[i] = de
-                acc[i, 0] = a0
-                if DIM >= 2:
-                    acc[i, 1] = a1
-                if DIM >= 3:
-                    acc[i, 2] = a2
-                npairs[i] = cnt
-
-    return rhs
-
-
-@functools.lru_cache(maxsize=None)
-def _make_rhs(dim, kid, av, bg, par):
-    """Compile (or load from numba's cache) one variant. Every argument is frozen into the
-    compiled code, so a switched-off term leaves no trace in it."""
-    DIM, KID, AV, BG, PAR = int(dim), int(kid), bool(av), bool(bg), bool(par)
-    D = CELL_DIV
-    YR = D if DIM >= 2 else 0   # neighbour-cell offsets only along existing axes
-    ZR = D if DIM >= 3 else 0
-
-    @nb.njit(parallel=PAR, cache=True, fastmath=False)
-    def rhs(xs, vs, rhos, Pm, Pe, cs, ms, active, cc, cell_start, ncell, h, support, sig,
-            alpha, beta, eta2, drho, acc, du, npairs):
-        n = xs.shape[0]
-        r2max = (support * h) ** 2
-        inv_h = 1.0 / h
-        gfac = sig / h ** (DIM + 1)
-        for i in nb.prange(n):
-            if not active[i]:
-                continue
-            xi0 = xs[i, 0]
-            xi1 = xs[i, 1] if DIM >= 2 else 0.0
-            xi2 = xs[i, 2] if DIM >= 3 else 0.0
-            vi0 = vs[i, 0]
-            vi1 = vs[i, 1] if DIM >= 2 else 0.0
-            vi2 = vs[i, 2] if DIM >= 3 else 0.0
-            Pmi = Pm[i]
-            Pei = Pe[i] if BG else 0.0
-            a0 = 0.0
-            a1 = 0.0
-            a2 = 0.0
-            dr = 0.0
-            de = 0.0
-            cnt = 0
-            cx, cy, cz = cc[i, 0], cc[i, 1], cc[i, 2]
-            for dz in range(-ZR, ZR + 1):
-                z = cz + dz
-                if z < 0 or z >= ncell[2]:
-                    continue
-                for dy in range(-YR, YR + 1):
-                    y = cy + dy
-                    if y < 0 or y >= ncell[1]:
-                        continue
-                    row = ncell[0] * (y + ncell[1] * z)
-                    j0 = cell_start[row + max(cx - D, 0)]
-                    j1 = cell_start[row + min(cx + D, ncell[0] - 1) + 1]
-                    for j in range(j0, j1):
-                        d0 = xi0 - xs[j, 0]
-                        r2 = d0 * d0
+                            r = np.sqrt(r2)
+                            # grad_i W = dW/dr * x_ij / r = -grad_j W
+                            g = gfac * shape_df(KID, r * inv_h, DIM) / r
+                            vdotx = (vi0 - vs[j, 0]) * d0
+                            if DIM >= 2:
+                                vdotx += (vi1 - vs[j, 1]) * d1
+                            if DIM >= 3:
+                                vdotx += (vi2 - vs[j, 2]) * d2
+                            vdotg = vdotx * g      # the same seen from j: v_ji . grad_j W
+                            pij = Pmi + Pm[j]
+                            pe = (Pei + Pe[j]) if BG else pij
+                            if AV:
+                                if vdotx < 0.0:
+                                    mu = h * vdotx / (r2 + h2eta)
+                                    visc = (-alpha * 0.5 * (cs[i] + cs[j]) * mu
+                                            + beta * mu * mu) / (0.5 * (rhos[i] + rhos[j]))
+                                    pij += visc
+                                    pe += visc
+                            mj = ms[j]
+                            w = 0.5 * pe * vdotg
+                            f = pij * g
+                            dr += mj * vdotg
+                            de += mj * w
+                            drho[j] += mi * vdotg
+                            du[j] += mi * w
+                            a0 -= mj * f * d0
+                            acc[j, 0] += mi * f * d0
+                            if DIM >= 2:
+                                a1 -= mj * f * d1
+                                acc[j, 1] += mi * f * d1
+                            if DIM >= 3:
+                                a2 -= mj * f * d2
+                                acc[j, 2] += mi * f * d2
+                            nact += active[j]
+                        drho[i] += dr
+                        du[i] += de
+                        acc[i, 0] += a0
                         if DIM >= 2:
-                            d1 = xi1 - xs[j, 1]
-                            r2 += d1 * d1
-                        else:
-                            d1 = 0.0
+                            acc[i, 1] += a1
                         if DIM >= 3:
-                            d2 = xi2 - xs[j, 2]
-                            r2 += d2 * d2
-                        else:
-                            d2 = 0.0
-                        if r2 >= r2max or j == i:
-                            continue
-                        cnt += 1
-                        r = np.sqrt(r2)
-                        # grad_i W = dW/dr * x_ij / r
-                        g = gfac * shape_df(KID, r * inv_h, DIM) / r
-                        u0 = vi0 - vs[j, 0]
-                        vdotg = u0 * d0
-                        vdotx = u0 * d0
-                        if DIM >= 2:
-                            u1 = vi1 - vs[j, 1]
-                            vdotg += u1 * d1
-                            vdotx += u1 * d1
-                        if DIM >= 3:
-                            u2 = vi2 - vs[j, 2]
-                            vdotg += u2 * d2
-                            vdotx += u2 * d2
-                        vdotg *= g
-                        mj = ms[j]
-                        pij = Pmi + Pm[j]
-                        pe = (Pei + Pe[j]) if BG else pij
-                        if AV:
-                            if vdotx < 0.0:
-                                mu = h * vdotx / (r2 + eta2 * h * h)
-                                visc = (-alpha * 0.5 * (cs[i] + cs[j]) * mu + beta * mu * mu) \
-                                    / (0.5 * (rhos[i] + rhos[j]))
-                                pij += visc
-                                pe += visc
-                        dr += mj * vdotg
-                        de += 0.5 * mj * pe * vdotg
-                        f = mj * pij * g
-                        a0 -= f * d0
-                        if DIM >= 2:
-                            a1 -= f * d1
-                        if DIM >= 3:
-                            a2 -= f * d2
-            drho[i] = dr
-            du[i] = de
-            acc[i, 0] = a0
-            if DIM >= 2:
-                acc[i, 1] = a1
-            if DIM >= 3:
-                acc[i, 2] = a2
-            npairs[i] = cnt
+                            acc[i, 2] += a2
+                        # directed pairs with an active end: their total is what is reported
+                        npairs[i] += (cnt if act_i else 0) + nact
 
     return rhs
 

@@ -10,6 +10,7 @@ so the corner regions are filled with images of images.
 """
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 
@@ -28,31 +29,67 @@ def wall_positions(scene, t):
     return out
 
 
+@nb.njit(cache=True)
+def _images(x, v, gx, gv, gs, a, periodic, lo, hi, shift_or_vw_lo, shift_or_vw_hi, radius):
+    """gx, gv, gs followed by the images along axis a of the real particles and of the ghosts
+    so far: first those of the lower end, then those of the upper end, each in index order.
+    periodic: lo, hi are the thresholds x < lo, x > hi and the shifts +-L move the copies;
+    mirror: lo, hi are the wall positions, the normal velocity becomes 2 v_w - v_n."""
+    n, dim = x.shape
+    ng = gx.shape[0]
+    out_n = ng
+    for end in range(2):
+        for k in range(n + ng):
+            xa = x[k, a] if k < n else gx[k - n, a]
+            out_n += _selected(xa, end, periodic, lo, hi, radius)
+    ox = np.empty((out_n, dim))
+    ov = np.empty((out_n, dim))
+    os_ = np.empty(out_n, dtype=np.int64)
+    ox[:ng] = gx
+    ov[:ng] = gv
+    os_[:ng] = gs
+    m = ng
+    for end in range(2):
+        w = lo if end == 0 else hi
+        sv = shift_or_vw_lo if end == 0 else shift_or_vw_hi
+        for k in range(n + ng):
+            xa = x[k, a] if k < n else gx[k - n, a]
+            if not _selected(xa, end, periodic, lo, hi, radius):
+                continue
+            for d in range(dim):
+                ox[m, d] = x[k, d] if k < n else gx[k - n, d]
+                ov[m, d] = v[k, d] if k < n else gv[k - n, d]
+            os_[m] = k if k < n else gs[k - n]
+            if periodic:
+                ox[m, a] += sv
+            else:
+                ox[m, a] = 2.0 * w - ox[m, a]
+                ov[m, a] = 2.0 * sv - ov[m, a]
+            m += 1
+    return ox, ov, os_
+
+
+@nb.njit(cache=True, inline="always")
+def _selected(xa, end, periodic, lo, hi, radius):
+    # the same comparisons as the numpy form they replace, so the same particles are chosen
+    if periodic:
+        return xa < lo if end == 0 else xa > hi
+    return (xa - lo) < radius if end == 0 else -1.0 * (xa - hi) < radius
+
+
 def make_ghosts(x, v, scene, terms, radius, t):
     """Ghost positions, velocities and the index of each ghost's real source particle."""
-    xs, vs, src = [x], [v], [np.arange(x.shape[0])]
+    x = np.ascontiguousarray(x, dtype=float)
+    v = np.ascontiguousarray(v, dtype=float)
+    gx, gv, gs = x[:0], v[:0], np.zeros(0, dtype=np.int64)
     walls = wall_positions(scene, t) if terms.mirror_walls else None
     for a in range(scene.dim):
-        X = np.concatenate(xs)
-        V = np.concatenate(vs)
-        S = np.concatenate(src)
-        lo_type, hi_type = scene.wall(a, "lower"), scene.wall(a, "upper")
-        if lo_type == "periodic":
+        if scene.wall(a, "lower") == "periodic":
             L = scene.length[a]
-            for sel, shift in ((X[:, a] < scene.lower[a] + radius, L),
-                               (X[:, a] > scene.upper[a] - radius, -L)):
-                g = X[sel].copy()
-                g[:, a] += shift
-                xs.append(g), vs.append(V[sel]), src.append(S[sel])
+            gx, gv, gs = _images(x, v, gx, gv, gs, a, True, scene.lower[a] + radius,
+                                 scene.upper[a] - radius, float(L), float(-L), radius)
         elif terms.mirror_walls:
-            for end, sgn in (("lower", 1.0), ("upper", -1.0)):
-                xw, vw = walls[(a, end)]
-                sel = sgn * (X[:, a] - xw) < radius
-                g = X[sel].copy()
-                gv = V[sel].copy()
-                g[:, a] = 2.0 * xw - g[:, a]
-                gv[:, a] = 2.0 * vw - gv[:, a]
-                xs.append(g), vs.append(gv), src.append(S[sel])
-    if len(xs) == 1:
-        return x[:0], v[:0], np.zeros(0, dtype=np.int64)
-    return np.concatenate(xs[1:]), np.concatenate(vs[1:]), np.concatenate(src[1:])
+            (xlo, vlo), (xhi, vhi) = walls[(a, "lower")], walls[(a, "upper")]
+            gx, gv, gs = _images(x, v, gx, gv, gs, a, False, float(xlo), float(xhi),
+                                 float(vlo), float(vhi), float(radius))
+    return gx, gv, gs

@@ -1,0 +1,735 @@
+"""Reference FDTD solver: linear acoustics, MacCormack time integration, 1-, 2- and 3-D.
+
+    p_t = -rho0 c^2 div v,    v_t = -grad p / rho0        (p: gauge pressure p - p0)
+
+Collocated grid with nodes on the walls (x_i = lower + i dx, i = 0..N; periodic axes drop the
+duplicate node i = N). A step is a MacCormack predictor with one-sided differences of one
+direction and a corrector with the other; the direction alternates from step to step (forward
+predictor on even steps, backward on odd ones), which removes the directional bias. In 1-D
+the pair is exactly Lax-Wendroff; the scheme is second order in space and time.
+
+Walls: one ghost layer per side. Rigid and piston walls mirror the state about the wall node
+(p even, normal velocity odd about the wall velocity V: v_ghost = 2 V - v_mirror) and hold the
+normal velocity of the wall node at V (0, or the piston's); periodic axes wrap. The predictor
+is evaluated on the ghost layer as well, so the corrector uses the interior stencil at the wall
+nodes too; for a rigid wall in 1-D this is exactly the scheme on the mirror-extended domain,
+hence second order up to the walls.
+
+Stability limit (von Neumann analysis of the two-step forward/backward cycle, confirmed by
+runs in tests/test_fdtd.py): c dt/dx <= 1 in 1-D (Lax-Wendroff), 1/2 in 2-D (0.5000) and
+0.4156 in 3-D (0.41567) -- below the 1/sqrt(d) often quoted. The unsplit scheme's one-sided
+mixed-derivative terms (A_x A_y D-_x D+_y, ...) turn the fourth-order damping of long waves
+running along a grid diagonal (2-D: (1, -1); 3-D: about (0.64, -0.54, -0.54)) into growth
+above these values: per step 3e-4 at 1.1x and 3e-3 at 1.2x the limit in 2-D and 3-D, while
+1-D at 1.02x grows 8 % per step. Mirror walls damp these modes (a rigid 2-D box survives 1.2x
+for 30000 steps), but the limit enforced is the wall-free one.
+
+Arrays: the state is one float64 array q[field, z, y, x] (fields p, v_x, v_y, v_z, as many as
+the dimension needs), storage axes reversed so that x is the contiguous one; unused axes have
+length 1, used ones carry a ghost layer on each side (extended index = node index + 1).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+import pandas as pd
+
+from ..errors import ConfigError, UnstableRunError
+from ..result import Result, RunWriter, Snapshot
+
+AXES = "xyz"
+CFL = {1: 1.0, 2: 0.5, 3: 0.4156}      # max c dt / dx of the alternating MacCormack scheme
+DEFAULT_CFL_FRACTION = 0.5             # default dt: half the stability limit
+GROWTH_LIMIT = 1e3                     # guard: energy above 1e3 x max(initial, injected)
+REFLECT, PERIODIC = 0, 1
+
+
+# =========================================================================== numba kernels
+
+@numba.njit(cache=True)
+def _stage1(src, base, out, a, b, lp, lv, o, lo, hi):
+    """out = a base + b (src - dt A D src) with D the difference src[i+o] - src[i+o-1]."""
+    for i in range(lo[0], hi[0]):
+        dv = src[1, 0, 0, i + o] - src[1, 0, 0, i + o - 1]
+        dp = src[0, 0, 0, i + o] - src[0, 0, 0, i + o - 1]
+        out[0, 0, 0, i] = a * base[0, 0, 0, i] + b * (src[0, 0, 0, i] - lp * dv)
+        out[1, 0, 0, i] = a * base[1, 0, 0, i] + b * (src[1, 0, 0, i] - lv * dp)
+
+
+@numba.njit(cache=True)
+def _stage2(src, base, out, a, b, lp, lv, o, lo, hi):
+    for j in range(lo[1], hi[1]):
+        for i in range(lo[0], hi[0]):
+            dvx = src[1, 0, j, i + o] - src[1, 0, j, i + o - 1]
+            dvy = src[2, 0, j + o, i] - src[2, 0, j + o - 1, i]
+            dpx = src[0, 0, j, i + o] - src[0, 0, j, i + o - 1]
+            dpy = src[0, 0, j + o, i] - src[0, 0, j + o - 1, i]
+            out[0, 0, j, i] = a * base[0, 0, j, i] + b * (src[0, 0, j, i] - lp * (dvx + dvy))
+            out[1, 0, j, i] = a * base[1, 0, j, i] + b * (src[1, 0, j, i] - lv * dpx)
+            out[2, 0, j, i] = a * base[2, 0, j, i] + b * (src[2, 0, j, i] - lv * dpy)
+
+
+@numba.njit(cache=True)
+def _stage3(src, base, out, a, b, lp, lv, o, lo, hi):
+    for k in range(lo[2], hi[2]):
+        for j in range(lo[1], hi[1]):
+            for i in range(lo[0], hi[0]):
+                dvx = src[1, k, j, i + o] - src[1, k, j, i + o - 1]
+                dvy = src[2, k, j + o, i] - src[2, k, j + o - 1, i]
+                dvz = src[3, k + o, j, i] - src[3, k + o - 1, j, i]
+                dpx = src[0, k, j, i + o] - src[0, k, j, i + o - 1]
+                dpy = src[0, k, j + o, i] - src[0, k, j + o - 1, i]
+                dpz = src[0, k + o, j, i] - src[0, k + o - 1, j, i]
+                out[0, k, j, i] = a * base[0, k, j, i] + b * (src[0, k, j, i]
+                                                              - lp * (dvx + dvy + dvz))
+                out[1, k, j, i] = a * base[1, k, j, i] + b * (src[1, k, j, i] - lv * dpx)
+                out[2, k, j, i] = a * base[2, k, j, i] + b * (src[2, k, j, i] - lv * dpy)
+                out[3, k, j, i] = a * base[3, k, j, i] + b * (src[3, k, j, i] - lv * dpz)
+
+
+@numba.njit(cache=True)
+def _stage(src, base, out, a, b, lp, lv, o, lo, hi, dim):
+    if dim == 1:
+        _stage1(src, base, out, a, b, lp, lv, o, lo, hi)
+    elif dim == 2:
+        _stage2(src, base, out, a, b, lp, lv, o, lo, hi)
+    else:
+        _stage3(src, base, out, a, b, lp, lv, o, lo, hi)
+
+
+@numba.njit(cache=True)
+def _along(q, axis):
+    """View of q as [field, node along `axis`, other, other]."""
+    if axis == 0:
+        return q.transpose((0, 3, 1, 2))
+    if axis == 1:
+        return q.transpose((0, 2, 1, 3))
+    return q.transpose((0, 1, 2, 3))
+
+
+@numba.njit(cache=True)
+def _fill_ghosts(q, wall_v, kinds, n, dim):
+    """Ghost layers (and wall-node normal velocities) of q at one time level.
+
+    wall_v[2 a + s]: normal velocity of side s (0 lower, 1 upper) of axis a along +axis.
+    Axes are filled in turn over the full extent of the others, so corners get the double
+    mirror image.
+    """
+    nf = q.shape[0]
+    for a in range(dim):
+        w = _along(q, a)
+        m = n[a]
+        f = 1 + a
+        for u in range(w.shape[2]):
+            for s in range(w.shape[3]):
+                if kinds[a] == PERIODIC:
+                    for g in range(nf):
+                        w[g, 0, u, s] = w[g, m, u, s]
+                        w[g, m + 1, u, s] = w[g, 1, u, s]
+                else:
+                    w[f, 1, u, s] = wall_v[2 * a]
+                    w[f, m, u, s] = wall_v[2 * a + 1]
+                    for g in range(nf):
+                        w[g, 0, u, s] = w[g, 2, u, s]
+                        w[g, m + 1, u, s] = w[g, m - 1, u, s]
+                    w[f, 0, u, s] = 2.0 * wall_v[2 * a] - w[f, 2, u, s]
+                    w[f, m + 1, u, s] = 2.0 * wall_v[2 * a + 1] - w[f, m - 1, u, s]
+
+
+@numba.njit(cache=True)
+def _hold_walls(q, wall_v, kinds, n, dim):
+    """Normal velocity of the wall nodes = the wall's."""
+    for a in range(dim):
+        if kinds[a] == PERIODIC:
+            continue
+        w = _along(q, a)
+        for u in range(w.shape[2]):
+            for s in range(w.shape[3]):
+                w[1 + a, 1, u, s] = wall_v[2 * a]
+                w[1 + a, n[a], u, s] = wall_v[2 * a + 1]
+
+
+@numba.njit(cache=True)
+def _step(q, qs, lp, lv, o, n, kinds, dim, v_now, v_next):
+    """One MacCormack step; o = 1: forward predictor / backward corrector, o = 0: reverse."""
+    lo = np.zeros(3, np.int64)
+    hi = np.ones(3, np.int64)
+    for a in range(dim):            # predictor also on the ghost layer its stencil reaches
+        lo[a] = 1 - o
+        hi[a] = n[a] + 2 - o
+    _fill_ghosts(q, v_now, kinds, n, dim)
+    _stage(q, q, qs, 0.0, 1.0, lp, lv, o, lo, hi, dim)
+    for a in range(dim):            # corrector on the nodes
+        lo[a] = 1
+        hi[a] = n[a] + 1
+    _stage(qs, q, q, 0.5, 0.5, lp, lv, 1 - o, lo, hi, dim)
+    _hold_walls(q, v_next, kinds, n, dim)
+
+
+@numba.njit(cache=True)
+def _advance(q, qs, nsteps, first, lp, lv, n, kinds, dim, wall_v, pidx, pw, probes):
+    """nsteps steps from global step number `first`; wall_v (nsteps + 1, 6) at the time levels;
+    probes[s] = p interpolated at the probe points after step s (pidx: storage indices)."""
+    for s in range(nsteps):
+        o = 1 - (first + s) % 2
+        _step(q, qs, lp, lv, o, n, kinds, dim, wall_v[s], wall_v[s + 1])
+        for k in range(pidx.shape[0]):
+            acc = 0.0
+            for c in range(pidx.shape[1]):
+                acc += pw[k, c] * q[0, pidx[k, c, 0], pidx[k, c, 1], pidx[k, c, 2]]
+            probes[s, k] = acc
+
+
+@numba.njit(cache=True)
+def _energy(q, n, kinds, dim, inv2k, half_rho, cell):
+    """Acoustic energy (trapezoid weights at walls), finiteness and the worst node.
+
+    Returns (E, all finite, storage index of the first non-finite node, or of the node with
+    the largest energy density).
+    """
+    e2 = q.shape[1]
+    e1 = q.shape[2]
+    e0 = q.shape[3]
+    lo = np.zeros(3, np.int64)
+    hi = np.ones(3, np.int64)
+    for a in range(dim):
+        lo[a] = 1
+        hi[a] = n[a] + 1
+    total = 0.0
+    finite = True
+    worst = np.zeros(3, np.int64)
+    worst_e = -1.0
+    for k in range(lo[2], hi[2]):
+        for j in range(lo[1], hi[1]):
+            for i in range(lo[0], hi[0]):
+                e = q[0, k, j, i] ** 2 * inv2k
+                for f in range(1, q.shape[0]):
+                    e += half_rho * q[f, k, j, i] ** 2
+                wgt = 1.0
+                idx = (i, j, k)
+                for a in range(dim):
+                    if kinds[a] != PERIODIC and (idx[a] == 1 or idx[a] == n[a]):
+                        wgt *= 0.5
+                if not np.isfinite(e):
+                    if finite:
+                        worst[0], worst[1], worst[2] = k, j, i
+                    finite = False
+                elif finite and e > worst_e:
+                    worst_e = e
+                    worst[0], worst[1], worst[2] = k, j, i
+                total += wgt * e
+    return total * cell, finite, worst
+
+
+def kernel_step(q, lp, lv, o, n, kinds, dim, v_now, v_next):
+    """One step of the numba kernel on a copy of q (same arguments as `reference_step`)."""
+    q = np.array(q, dtype=np.float64, copy=True)
+    pad = [1] * (3 - dim)
+    _step(q, np.zeros_like(q), float(lp), float(lv), int(o),
+          np.array(list(n)[:dim] + pad, np.int64), np.array(list(kinds)[:dim] + pad, np.int64),
+          dim, np.asarray(v_now, np.float64), np.asarray(v_next, np.float64))
+    return q
+
+
+# =========================================================================== numpy reference
+
+def reference_step(q, lp, lv, o, n, kinds, dim, v_now, v_next):
+    """One step in plain numpy (same algorithm as `_step`); returns the new state."""
+    q = q.copy()
+    _np_fill(q, v_now, kinds, n, dim)
+    qs = np.zeros_like(q)
+    _np_stage(q, q, qs, 0.0, 1.0, lp, lv, o, [(1 - o, n[a] + 2 - o) for a in range(dim)], dim)
+    _np_stage(qs, q.copy(), q, 0.5, 0.5, lp, lv, 1 - o, [(1, n[a] + 1) for a in range(dim)],
+              dim)
+    for a in range(dim):
+        if kinds[a] != PERIODIC:
+            w = np.moveaxis(q, 3 - a, 1)
+            w[1 + a, 1], w[1 + a, n[a]] = v_next[2 * a], v_next[2 * a + 1]
+    return q
+
+
+def _np_fill(q, wall_v, kinds, n, dim):
+    for a in range(dim):
+        w = np.moveaxis(q, 3 - a, 1)            # a view: writes land in q
+        m, f = n[a], 1 + a
+        if kinds[a] == PERIODIC:
+            w[:, 0], w[:, m + 1] = w[:, m], w[:, 1]
+            continue
+        w[f, 1], w[f, m] = wall_v[2 * a], wall_v[2 * a + 1]
+        w[:, 0], w[:, m + 1] = w[:, 2], w[:, m - 1]
+        w[f, 0] = 2.0 * wall_v[2 * a] - w[f, 2]
+        w[f, m + 1] = 2.0 * wall_v[2 * a + 1] - w[f, m - 1]
+
+
+def _np_stage(src, base, out, a, b, lp, lv, o, ranges, dim):
+    def region(shift_axis=None, shift=0):
+        sl = [slice(None)] * 4
+        for ax, (lo, hi) in enumerate(ranges):
+            d = shift if ax == shift_axis else 0
+            sl[3 - ax] = slice(lo + d, hi + d)
+        for ax in range(dim, 3):
+            sl[3 - ax] = slice(0, 1)
+        return tuple(sl[1:])
+
+    here = region()
+    div = np.zeros_like(src[0][here])
+    for ax in range(dim):
+        plus, minus = region(ax, o), region(ax, o - 1)
+        div += src[1 + ax][plus] - src[1 + ax][minus]
+        dp = src[0][plus] - src[0][minus]
+        out[1 + ax][here] = a * base[1 + ax][here] + b * (src[1 + ax][here] - lv * dp)
+    out[0][here] = a * base[0][here] + b * (src[0][here] - lp * div)
+
+
+# =========================================================================== grid
+
+@dataclass
+class Grid:
+    """Node grid of a box: n[a] nodes along axis a (N + 1 with walls, N periodic)."""
+    lower: tuple
+    dx: float
+    n: tuple
+    periodic: tuple
+
+    @property
+    def dim(self):
+        return len(self.n)
+
+    @property
+    def size(self):
+        return int(np.prod(self.n))
+
+    @property
+    def cells(self):
+        return int(np.prod([m if p else m - 1 for m, p in zip(self.n, self.periodic)]))
+
+    def axes(self):
+        return [lo + self.dx * np.arange(m) for lo, m in zip(self.lower, self.n)]
+
+    def points(self):
+        """Node coordinates (N, dim), 'ij' order (axis 0 slowest)."""
+        mesh = np.meshgrid(*self.axes(), indexing="ij")
+        return np.stack([m.ravel() for m in mesh], axis=1)
+
+    def storage_shape(self, nf):
+        ext = [m + 2 for m in self.n] + [1] * (3 - self.dim)
+        return (nf, ext[2], ext[1], ext[0])
+
+    def interior(self):
+        """Index of the nodes inside a storage array (z, y, x order)."""
+        sl = [slice(1, m + 1) for m in self.n] + [slice(0, 1)] * (3 - self.dim)
+        return (sl[2], sl[1], sl[0])
+
+    def to_nodes(self, qf):
+        """One storage field -> (N,) in 'ij' order."""
+        return qf[self.interior()].transpose(2, 1, 0).reshape(-1).copy()   # never a view
+
+    def from_nodes(self, values, qf):
+        shape = tuple(self.n) + (1,) * (3 - self.dim)
+        qf[self.interior()] = np.asarray(values, float).reshape(shape).transpose(2, 1, 0)
+
+    def weights(self, pts):
+        """Multilinear interpolation: node indices (P, 2^dim, dim) and weights (P, 2^dim)."""
+        pts = np.atleast_2d(np.asarray(pts, float))
+        lo_idx, frac = [], []
+        for a in range(self.dim):
+            s = (pts[:, a] - self.lower[a]) / self.dx
+            if self.periodic[a]:
+                i0 = np.floor(s).astype(np.int64)
+                lo_idx.append(i0)
+                frac.append(s - i0)
+            else:
+                i0 = np.clip(np.floor(s), 0, self.n[a] - 2).astype(np.int64)
+                lo_idx.append(i0)
+                frac.append(np.clip(s - i0, 0.0, 1.0))
+        corners = 2 ** self.dim
+        idx = np.zeros((len(pts), corners, self.dim), np.int64)
+        w = np.ones((len(pts), corners))
+        for c in range(corners):
+            for a in range(self.dim):
+                bit = (c >> a) & 1
+                idx[:, c, a] = (lo_idx[a] + bit) % self.n[a]
+                w[:, c] *= frac[a] if bit else 1.0 - frac[a]
+        return idx, w
+
+    def interpolate(self, values, pts):
+        """Multilinear interpolation of node values (N,) in 'ij' order at points (P, dim)."""
+        idx, w = self.weights(pts)
+        flat = np.ravel_multi_index(tuple(idx[..., a] for a in range(self.dim)), self.n)
+        return np.sum(np.asarray(values)[flat] * w, axis=1)
+
+    def storage_weights(self, pts):
+        """As `weights`, with indices into a storage field (z, y, x; ghost offset)."""
+        idx, w = self.weights(pts)
+        st = np.zeros(idx.shape[:2] + (3,), np.int64)
+        for a in range(self.dim):
+            st[..., 2 - a] = idx[..., a] + 1
+        return st, w
+
+
+# =========================================================================== validation
+
+def cfl_limit(dim, dx, c):
+    """Largest stable time step [s]."""
+    return CFL[dim] * dx / c
+
+
+def _axis_nodes(length, dx, source, axis):
+    ratio = length / dx
+    cells = round(ratio)
+    if abs(ratio - cells) > 1e-9 * ratio:
+        raise ConfigError(source, "fdtd.dx", dx,
+                          f"the domain length along {AXES[axis]} ({length:.6g} m) must be an "
+                          f"integer multiple of dx (L/dx = {ratio:.9g})")
+    if dx > length / 2:
+        raise ConfigError(source, "fdtd.dx", dx, f"must be <= half the domain length along "
+                                                 f"{AXES[axis]} ({length / 2:.6g} m)")
+    return cells
+
+
+def _wall_kinds(walls, dim, source):
+    """walls: {'x_lower': 'rigid', ...} -> per-axis REFLECT / PERIODIC."""
+    kinds = []
+    for a in range(dim):
+        lo, hi = walls[f"{AXES[a]}_lower"], walls[f"{AXES[a]}_upper"]
+        for side, w in ((f"{AXES[a]}_lower", lo), (f"{AXES[a]}_upper", hi)):
+            if w not in ("rigid", "piston", "periodic"):
+                raise ConfigError(source, f"walls.{side}", w, "allowed: periodic, piston, rigid")
+        if (lo == "periodic") != (hi == "periodic"):
+            raise ConfigError(source, f"walls.{AXES[a]}_upper", hi,
+                              f"{AXES[a]}_lower is {lo!r}: periodic walls come in pairs; a "
+                              "piston cannot drive a periodic axis")
+        kinds.append(PERIODIC if lo == "periodic" else REFLECT)
+    return tuple(kinds)
+
+
+def make_grid(lower, upper, dx, walls, source="<solve>"):
+    dim = len(lower)
+    kinds = _wall_kinds(walls, dim, source)
+    n = []
+    for a in range(dim):
+        cells = _axis_nodes(upper[a] - lower[a], dx, source, a)
+        n.append(cells if kinds[a] == PERIODIC else cells + 1)
+    return Grid(tuple(float(v) for v in lower), float(dx), tuple(n),
+                tuple(k == PERIODIC for k in kinds)), kinds
+
+
+def _check_dt(dim, dx, dt, c, source):
+    limit = cfl_limit(dim, dx, c)
+    if dt > limit * (1 + 1e-12):
+        raise ConfigError(source, "fdtd.dt", dt,
+                          f"must be <= the CFL limit {limit:.4g} s (c dt/dx <= {CFL[dim]:g} "
+                          f"in {dim}-D for this MacCormack scheme; here c dt/dx = "
+                          f"{c * dt / dx:.4g})")
+
+
+def _speed(scene, settings):
+    return float(settings.get("c") or scene.medium.c)
+
+
+def _time_step(scene, settings):
+    c = _speed(scene, settings)
+    dt = settings.get("dt")
+    if dt is None:
+        dt = DEFAULT_CFL_FRACTION * cfl_limit(scene.dim, settings["dx"], c)
+    return float(dt)
+
+
+def check(scene, settings):
+    """Raise ConfigError (naming fdtd.dx / fdtd.dt) before any work."""
+    source = scene.source or "<settings>"
+    make_grid(scene.lower, scene.upper, settings["dx"], scene.walls, source)
+    _check_dt(scene.dim, settings["dx"], _time_step(scene, settings), _speed(scene, settings),
+              source)
+
+
+# =========================================================================== driver
+
+_COMPILED = {"done": False}
+
+
+def warm_up():
+    """Compile (or load from the on-disk cache) the kernels; returns the seconds it took."""
+    if _COMPILED["done"]:
+        return 0.0
+    start = time.perf_counter()
+    for dim in (1, 2, 3):
+        grid = Grid((0.0,) * dim, 1.0, (3,) * dim, (False,) * dim)
+        q = np.zeros(grid.storage_shape(1 + dim))
+        n = np.array(list(grid.n) + [1] * (3 - dim), np.int64)
+        kinds = np.zeros(3, np.int64)
+        _advance(q, np.zeros_like(q), 1, 0, 0.1, 0.1, n, kinds, dim, np.zeros((2, 6)),
+                 np.ones((1, 1, 3), np.int64), np.ones((1, 1)), np.zeros((1, 1)))
+        _energy(q, n, kinds, dim, 1.0, 1.0, 1.0)
+    _COMPILED["done"] = True
+    return time.perf_counter() - start
+
+
+@dataclass
+class Solution:
+    """What `solve` produced (also attached, partial, to an UnstableRunError as .partial)."""
+    grid: Grid
+    outputs: list = field(default_factory=list)         # (t, p (N,), v (N, dim))
+    probe_t: np.ndarray | None = None
+    probe_p: np.ndarray | None = None                   # (T, P)
+    diagnostics: pd.DataFrame | None = None
+    steps: int = 0
+    wall_time_s: float = 0.0
+    compile_time_s: float = 0.0
+    dt_max: float = 0.0
+
+    def probes_frame(self):
+        cols = {"t": self.probe_t}
+        for k in range(self.probe_p.shape[1]):
+            cols[f"p{k}"] = self.probe_p[:, k]
+        return pd.DataFrame(cols)
+
+
+class FDTDUnstableError(UnstableRunError):
+    def __init__(self, message, partial):
+        super().__init__(message)
+        self.partial = partial
+
+
+def _initial(value, pts, shape):
+    if value is None:
+        return np.zeros(shape)
+    arr = np.asarray(value(pts) if callable(value) else value, float)
+    return np.broadcast_to(arr, shape) if arr.size == 1 else arr.reshape(shape)
+
+
+def _segments(times, dt):
+    """(t0, t1, steps, h): equal steps h <= dt per output interval, so that the time grid hits
+    every output time exactly."""
+    out, t0 = [], 0.0
+    for t1 in times:
+        m = math.ceil((t1 - t0) / dt * (1 - 1e-12)) if t1 > t0 else 0
+        out.append((t0, t1, m, (t1 - t0) / m if m else 0.0))
+        t0 = t1
+    return out
+
+
+class _Walls:
+    """Normal velocities of the walls (along +axis) and the pistons' work bound."""
+
+    def __init__(self, walls, fns, lower, upper, source):
+        dim = len(lower)
+        self.sides = []                          # (column in the 6-wide table, side, fn)
+        for a in range(dim):
+            for s, end in enumerate(("lower", "upper")):
+                side = f"{AXES[a]}_{end}"
+                if walls[side] == "piston":
+                    if side not in fns:
+                        raise ConfigError(source, f"walls.{side}", "piston",
+                                          "a piston wall needs a velocity history")
+                    self.sides.append((2 * a + s, side, fns[side]))
+        self.lengths = np.array([upper[c // 2] - lower[c // 2] for c, _, _ in self.sides])
+        self.areas = np.array([np.prod([upper[b] - lower[b] for b in range(dim) if b != c // 2])
+                               for c, _, _ in self.sides])
+        self.vmax = np.zeros(len(self.sides))
+
+    def table(self, times):
+        """(T, 6) wall velocities at the given times; tracks the largest piston speed."""
+        table = np.zeros((len(times), 6))
+        for i, (col, side, fn) in enumerate(self.sides):
+            try:
+                speed = np.broadcast_to(np.asarray(fn(times), float), times.shape)
+            except (TypeError, ValueError):          # a scalar-only history
+                speed = np.array([float(fn(t)) for t in times])
+            table[:, col] = speed if side.endswith("lower") else -speed
+            self.vmax[i] = max(self.vmax[i], float(np.abs(speed).max()))
+        return table
+
+    def work_bound(self, t, z, c):
+        """A-priori bound on the pistons' work up to t (linear theory: each reflection adds
+        Z V to the face pressure): sum Z Vmax^2 A (t + c t^2 / (2 L))."""
+        return float(np.sum(z * self.vmax ** 2 * self.areas
+                            * (t + c * t * t / (2.0 * self.lengths))))
+
+
+class _State:
+    """The storage arrays of one run and the kernels' fixed arguments."""
+
+    def __init__(self, grid, kinds, v_init, p_init, probes, c, rho0):
+        dim = grid.dim
+        self.grid, self.dim, self.c, self.rho0 = grid, dim, c, rho0
+        self.q = np.zeros(grid.storage_shape(1 + dim))
+        pts = grid.points()
+        grid.from_nodes(_initial(p_init, pts, (grid.size,)), self.q[0])
+        v = _initial(v_init, pts, (grid.size, dim))
+        for a in range(dim):
+            grid.from_nodes(v[:, a], self.q[1 + a])
+        self.qs = np.zeros_like(self.q)
+        self.n = np.array(list(grid.n) + [1] * (3 - dim), np.int64)
+        self.kinds = np.array(list(kinds) + [0] * (3 - dim), np.int64)
+        if len(probes):
+            self.pidx, self.pw = grid.storage_weights(np.asarray(probes, float).reshape(-1, dim))
+        else:
+            self.pidx, self.pw = np.zeros((0, 1, 3), np.int64), np.zeros((0, 1))
+
+    def advance(self, steps, first, h, wall_v, probes_out):
+        lp, lv = self.rho0 * self.c ** 2 * h / self.grid.dx, h / (self.rho0 * self.grid.dx)
+        _advance(self.q, self.qs, steps, first, lp, lv, self.n, self.kinds, self.dim, wall_v,
+                 self.pidx, self.pw, probes_out)
+
+    def hold_walls(self, wall_v):
+        _hold_walls(self.q, wall_v, self.kinds, self.n, self.dim)
+
+    def energy(self):
+        """(E, finite, worst storage index)."""
+        return _energy(self.q, self.n, self.kinds, self.dim, 0.5 / (self.rho0 * self.c ** 2),
+                       0.5 * self.rho0, self.grid.dx ** self.dim)
+
+    def probes_now(self):
+        vals = self.q[0][self.pidx[..., 0], self.pidx[..., 1], self.pidx[..., 2]]
+        return np.sum(vals * self.pw, axis=1)
+
+    def fields(self):
+        p = self.grid.to_nodes(self.q[0])
+        v = np.stack([self.grid.to_nodes(self.q[1 + a]) for a in range(self.dim)], axis=1)
+        return p, v
+
+
+def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init=None,
+          p_init=None, times=(), probes=(), guard_interval=100, on_output=None,
+          progress=False, source="<solve>"):
+    """Run the scheme from t = 0 through every time in `times` (sorted, the last one ends it).
+
+    walls: {'x_lower': 'rigid' | 'piston' | 'periodic', ...}; piston_velocity_fns:
+    {side: f(t) -> speed into the domain} for the piston sides. v_init (N, dim) / p_init (N,)
+    are arrays on the nodes ('ij' order), callables of the node coordinates (N, dim), or None.
+    dt is the largest step: each output interval uses ceil(interval / dt) equal steps. The
+    CFL limit is not enforced here (see `check`); the runtime guard stops a diverging run.
+    on_output(t, p, v) is called at each output time. Returns a `Solution`; a guard stop
+    raises FDTDUnstableError (an UnstableRunError) carrying the partial Solution.
+    """
+    compile_s = warm_up()
+    grid, kinds = make_grid(lower, upper, dx, walls, source)
+    wall = _Walls(walls, dict(piston_velocity_fns or {}), lower, upper, source)
+    st = _State(grid, kinds, v_init, p_init, probes, c, rho0)
+    segs = _segments([float(t) for t in times], dt)
+    total = sum(m for _, _, m, _ in segs)
+    sol = Solution(grid, probe_t=np.zeros(total + 1),
+                   probe_p=np.zeros((total + 1, len(st.pidx))), compile_time_s=compile_s,
+                   dt_max=max([h for *_, h in segs] + [0.0]))
+    st.hold_walls(wall.table(np.zeros(1))[0])
+    sol.probe_p[0] = st.probes_now()
+    e0 = st.energy()[0]
+    diag = [(0.0, 0, e0, 0.0)]
+    bar = _progress_bar(total) if progress else None
+    start, step, io_s = time.perf_counter(), 0, 0.0
+
+    def close():          # wall time: stepping, guards and probes; not the output callbacks
+        sol.steps, sol.wall_time_s = step, time.perf_counter() - start - io_s
+        sol.probe_t, sol.probe_p = sol.probe_t[:step + 1], sol.probe_p[:step + 1]
+        sol.diagnostics = pd.DataFrame(diag, columns=["t", "step", "energy",
+                                                      "energy_injected_bound"])
+        if bar is not None:
+            bar.close()
+
+    for t0, t1, m, h in segs:
+        for done in range(0, m, guard_interval):
+            chunk = min(guard_interval, m - done)
+            t_lev = t0 + h * np.arange(done, done + chunk + 1)
+            if done + chunk == m:
+                t_lev[-1] = t1                    # land on the output time exactly
+            st.advance(chunk, step, h, wall.table(t_lev),
+                       sol.probe_p[step + 1:step + 1 + chunk])
+            sol.probe_t[step + 1:step + 1 + chunk] = t_lev[1:]
+            step += chunk
+            e, finite, worst = st.energy()
+            injected = wall.work_bound(t_lev[-1], rho0 * c, c)
+            diag.append((float(t_lev[-1]), step, e, injected))
+            ref = max(e0, injected)
+            if not finite or e > GROWTH_LIMIT * max(ref, 1e-300):
+                close()
+                msg = _unstable_message(step, t_lev[-1], e, ref, finite, worst, st.q, grid, c, h)
+                raise FDTDUnstableError(msg, sol)
+            if bar is not None:
+                bar.update(chunk)
+        p, v = st.fields()
+        sol.outputs.append((t1, p, v))
+        if on_output is not None:
+            t_cb = time.perf_counter()
+            on_output(t1, p, v)
+            io_s += time.perf_counter() - t_cb
+    close()
+    return sol
+
+
+def _progress_bar(total):
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc="fdtd", unit="step")
+
+
+def _unstable_message(step, t, e, ref, finite, worst, q, grid, c, h):
+    node = tuple(int(worst[2 - a]) - 1 for a in range(grid.dim))
+    coords = tuple(round(grid.lower[a] + node[a] * grid.dx, 12) for a in range(grid.dim))
+    p = q[0][tuple(int(i) for i in worst)]
+    what = ("non-finite values" if not finite else
+            f"acoustic energy {e:.4g} J exceeds {GROWTH_LIMIT:g} x its reference {ref:.4g} J "
+            "(max of the initial energy and the piston work bound)")
+    lam, lim = c * h / grid.dx, CFL[grid.dim]
+    cause = (f"the time step is above the CFL limit (c dt/dx = {lam:.4g} > {lim:g}): "
+             "reduce fdtd.dt" if lam > lim else
+             f"c dt/dx = {lam:.4g} is within the CFL limit {lim:g}; check the initial state "
+             "and the piston history")
+    return (f"FDTD run unstable at step {step}, t = {t:.6g} s: {what}; worst node {node} at "
+            f"x = {coords} m (p = {p:.4g} Pa). Likely cause: {cause}")
+
+
+# =========================================================================== method entry
+
+def run(scene, settings, out_dir=None, progress=False):
+    """Run a scene; snapshots stream to out_dir (RunWriter), probes every step."""
+    check(scene, settings)
+    c, dx, dt = _speed(scene, settings), float(settings["dx"]), _time_step(scene, settings)
+    writer = RunWriter(out_dir)
+    result = Result(method="fdtd", scene=scene.name, settings=dict(settings),
+                    meta={"c": c, "dt": dt, "cfl": c * dt / dx, "cfl_limit": CFL[scene.dim]})
+    snaps = set(scene.snapshots)
+    times = sorted(snaps | {scene.t_end})
+    grid, _ = make_grid(scene.lower, scene.upper, dx, scene.walls, scene.source)
+    x_nodes = grid.points()
+    v_init, p_init = scene.initial.fields(x_nodes, scene)
+
+    def on_output(t, p, v):
+        if t not in snaps:
+            return
+        extra = {}
+        for k, line in enumerate(scene.lines):
+            pts = line.points()
+            extra[f"line{k}_x"] = pts
+            extra[f"line{k}_p"] = grid.interpolate(p, pts)
+        snap = Snapshot(t, x_nodes, p, v, extra)
+        result.snapshots.append(snap)
+        writer.snapshot(snap)
+
+    fns = {p.wall: p.velocity for p in scene.pistons}
+    try:
+        sol = solve(scene.lower, scene.upper, dx, dt, c, scene.medium.rho0, scene.walls, fns,
+                    v_init, p_init, times, scene.probes, settings.get("guard_interval", 100),
+                    on_output, progress, scene.source)
+    except FDTDUnstableError as err:
+        _fill_result(result, err.partial)
+        writer.finish(result, status="unstable", message=str(err))
+        raise
+    _fill_result(result, sol)
+    writer.finish(result)
+    return result
+
+
+def _fill_result(result, sol):
+    result.probes = sol.probes_frame()
+    result.diagnostics = sol.diagnostics
+    result.cost = {"wall_time_s": sol.wall_time_s, "compile_time_s": sol.compile_time_s,
+                   "steps": sol.steps, "dof": sol.grid.size, "cells": sol.grid.cells,
+                   "cell_updates_per_s": (sol.grid.size * sol.steps / sol.wall_time_s
+                                          if sol.wall_time_s > 0 else None)}
