@@ -15,7 +15,7 @@ from pathlib import Path
 from . import methods, settings
 from .errors import ConfigError, UnstableRunError
 
-_RUN_FILES = ("meta.json", "probes.csv", "diagnostics.csv")
+_RUN_FILES = ("meta.json", "probes.csv", "diagnostics.csv", "scene.json")
 
 
 def repo_root():
@@ -65,6 +65,7 @@ def _prepare_out(out, force):
 
 def cmd_run(args):
     from .scene import load_scene
+    from .result import write_scene
     from .study import ensure_saved, mark_unstable
 
     scene = load_scene(args.scene)
@@ -84,6 +85,7 @@ def cmd_run(args):
         mark_unstable(out, args.method, scene, resolved, str(exc))
         raise
     ensure_saved(out, result)
+    write_scene(out, scene)
     print(_summary(args.method, scene.name, result.cost, out))
     return 0
 

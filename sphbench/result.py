@@ -1,7 +1,7 @@
 """Results of one run, and their on-disk format (readable with numpy / pandas / json alone).
 
 A run directory holds:
-  meta.json           method, scene (name, file, full table), settings, cost (wall_time_s,
+  meta.json           method, scene name, settings, cost (wall_time_s,
                       compile_time_s, steps, dof), diagnostics summary, versions, status
                       ("ok" | "unstable" | "running"), message, and the list of snapshots
   snapshot_NNN.npz    t (s), x (N, dim) sample points [m], p (N,) gauge pressure p - p0 [Pa],
@@ -9,6 +9,8 @@ A run directory holds:
                       line{k}_x (n, dim) and line{k}_p (n,)
   probes.csv          t and one gauge-pressure column per probe point (p0, p1, ...) [Pa]
   diagnostics.csv     t and the method's health / conservation quantities
+  scene.json          the scene file's path and its full table, as run (written by
+                      `sphbench run` and the study runner)
 
 Every file is written atomically (temporary file, then rename); snapshots are written as they
 are produced, so a run stopped by a guard keeps what it had finished.
@@ -148,3 +150,10 @@ def load_result(directory):
              if k not in ("method", "scene", "settings", "cost", "snapshots")}
     return Result(meta["method"], meta["scene"], meta["settings"], snaps, probes, diag,
                   meta["cost"], extra)
+
+
+def write_scene(directory, scene):
+    """scene.json: what was run, so a run directory is reproducible on its own."""
+    atomic_write_text(Path(directory) / "scene.json",
+                      json.dumps(_jsonable({"file": scene.source, "name": scene.name,
+                                            "table": scene.raw}), indent=2, default=str))

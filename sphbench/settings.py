@@ -58,6 +58,32 @@ SCHEMAS = {
                positive=True, optional=True),
         Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
     ),
+    "kwave": (
+        Option("dx", "number", doc="grid spacing [m] (cell-centred grid)", positive=True),
+        Option("dt", "number", None, "largest time step [s]; default cfl * dx / c; shrunk so "
+               "that every snapshot is a whole step", positive=True, optional=True),
+        Option("cfl", "number", 0.3, "c dt / dx when dt is not given (limit 2 / (pi sqrt(dim)))",
+               positive=True),
+        Option("c", "number", None, "wave speed override [m/s]; default from the medium",
+               positive=True, optional=True),
+        Option("interpolation", "string", "spectral", "line and probe sampling: trigonometric "
+               "(band-limited) or multilinear", choices=("spectral", "linear")),
+    ),
+    "pypde": (
+        Option("dx", "number", doc="cell size [m] (cell-centred py-pde CartesianGrid)",
+               positive=True),
+        Option("dt", "number", None, "largest time step [s]; default: half the stability "
+               "limit; shrunk so that every snapshot is a whole step", positive=True,
+               optional=True),
+        Option("stepper", "string", "runge-kutta", "py-pde fixed-step solver (euler and "
+               "adams-bashforth are refused: unstable for the wave equation)",
+               choices=("runge-kutta", "euler", "adams-bashforth")),
+        Option("backend", "string", "numba", "py-pde backend", choices=("numba", "numpy")),
+        Option("c", "number", None, "wave speed override [m/s]; default from the medium",
+               positive=True, optional=True),
+        Option("probe_interval", "int", 1, "steps between probe samples", positive=True),
+        Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
+    ),
     "exact": (
         Option("spacing", "number", None, "sampling spacing [m]; default: 400 points per axis "
                "in 1-D and 2-D, 100 in 3-D", positive=True, optional=True),

@@ -56,7 +56,7 @@ from . import analyses, methods
 from .config import Table
 from .errors import ConfigError, UnstableRunError
 from .report import write_table
-from .result import RunWriter, atomic_write_text, load_result, versions
+from .result import RunWriter, atomic_write_text, load_result, versions, write_scene
 from .scene import Scene, scene_from_dict
 from .settings import resolve
 
@@ -449,6 +449,7 @@ def run_case(case, cache_dir=None, retry_failed=False):
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     ensure_saved(tmp, result)
+    write_scene(tmp, case.scene)
     _commit(tmp, final, case)
     # Reload from disk so a fresh run and a cached one look the same to the analysis.
     result = load_result(final)

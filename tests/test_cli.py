@@ -141,3 +141,27 @@ def test_settings_prints_schema(capsys):
 def test_usage_error_exit_2(capsys):
     assert sphbench("run", "scenes/tiny.toml") == 2           # --method and --out missing
     assert "required" in capsys.readouterr().err
+
+
+def test_real_run_directory_is_self_describing(tmp_path):
+    """`sphbench run` with a real method: meta.json, scene.json and snapshots readable with
+    json/numpy alone, and the plateau is the exact one."""
+    import json
+    import tomllib
+
+    import numpy as np
+
+    from sphbench.cli import main
+    root = Path(__file__).resolve().parents[1]
+    scene_file = root / "studies" / "scenes" / "piston-1d.toml"
+    out = tmp_path / "run"
+    assert main(["run", str(scene_file), "--method", "fdtd", "--set", "fdtd.dx=1e-3",
+                 "--out", str(out), "--no-progress"]) == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["method"] == "fdtd" and meta["status"] == "ok" and meta["cost"]["steps"] > 0
+    scene = json.loads((out / "scene.json").read_text())
+    assert scene["table"] == json.loads(json.dumps(tomllib.loads(scene_file.read_text())))
+    with np.load(out / meta["snapshots"][-1]["file"]) as z:
+        x, p = z["x"][:, 0], z["p"]
+    z_v0 = 1.4 * 101320.0 * 2e-3 / np.sqrt(1.4 * 0.4 * 253300.0)
+    assert abs(np.mean(p[x < 0.05]) / z_v0 - 1) < 0.01

@@ -158,7 +158,15 @@ def test_periodic_standing_mode_needs_even_mode_numbers():
 
 
 def test_scene_without_exact_solution_is_refused_before_any_work(tmp_path):
-    gauss = box(2, None, profile="gaussian_pressure")
+    # a Gaussian pulse in a closed box has one now (the mode series, tests/test_modal.py);
+    # a piston driving that pulse does not
+    gauss = scene_from_dict({
+        "scene": {"name": "s", "dim": 2}, "domain": {"lower": [0, 0], "upper": [1, 1]},
+        "medium": {"gamma": 1.4, "rho0": 1.0, "u0": 2.0},
+        "initial": {"profile": "gaussian_pressure", "center": [0.5, 0.5], "width": 0.1,
+                    "amplitude": 1.0},
+        "walls": {"x_lower": "piston"}, "time": {"end": 1.0},
+        "sources": [{"type": "piston", "wall": "x_lower", "history": "step", "v0": 1.0}]})
     with pytest.raises(ConfigError) as err:
         exact.check(gauss, {"spacing": None})
     assert err.value.key == "initial.profile" and err.value.value == "gaussian_pressure"

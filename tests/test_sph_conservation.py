@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from sphbench.methods.sph import solver
-from tests.sph_helpers import box_scene, sph_settings
+from sph_helpers import box_scene, sph_settings
 
 
 def _energy_error(dim, walls, dt, bg=False):
@@ -57,3 +57,23 @@ def test_momentum_in_periodic_box(dim, bg, h):
     assert r.cost["steps"] == 1000
     assert np.max(np.abs(mom - mom[0])) <= 1e-10 * scale
     assert np.max(np.abs(mom[0])) > 1e-3 * scale   # the box does carry momentum
+
+
+def test_artificial_viscosity_conserves_total_energy_and_dissipates_motion():
+    """Monaghan viscosity turns kinetic into internal energy: the total stays (leapfrog error
+    only: measured 0.13 % of the initial kinetic energy over 2000 steps) while the motion
+    decays to ~2 % of its start (no viscosity: ~50 %, the energy moving between kinetic and
+    internal forms)."""
+    profile = {"profile": "gaussian_velocity", "amplitude": [2.0], "center": [0.008],
+               "width": 0.002}
+    late = {}
+    for alpha in (0.0, 1.0):
+        r = solver.run(box_scene(1, "rigid", profile=profile, steps=2000),
+                       sph_settings(alpha=alpha, beta=2.0 * alpha, guard_interval=10))
+        d = r.diagnostics
+        ke = d.kinetic_energy.to_numpy()
+        late[alpha] = ke[-50:].mean() / ke[0]     # the last quarter of the run
+        if alpha > 0:
+            E = d.total_energy.to_numpy()
+            assert np.max(np.abs(E - E[0])) < 5e-3 * ke[0]
+    assert late[1.0] < 0.05 and late[0.0] > 0.3

@@ -13,7 +13,7 @@ import pytest
 
 from sphbench.errors import UnstableRunError
 from sphbench.methods.sph import solver
-from tests.sph_helpers import box_scene, sph_settings
+from sph_helpers import box_scene, sph_settings
 
 AMP = 0.03
 PROFILE = {"profile": "gaussian_velocity", "amplitude": [AMP, -2 * AMP / 3],

@@ -5,7 +5,8 @@ from __future__ import annotations
 import importlib
 
 _MODULES = {"sph": "sphbench.methods.sph.solver", "fdtd": "sphbench.methods.fdtd",
-            "exact": "sphbench.methods.exact"}
+            "exact": "sphbench.methods.exact", "kwave": "sphbench.methods.kwave",
+            "pypde": "sphbench.methods.pypde"}
 
 
 def names():

@@ -9,6 +9,10 @@ gauge pressure p - p0 and Z = rho0 c = gamma p0 / c the impedance.
   doubling on every reflection at the closed end.
 * A standing mode (profile "standing_mode") in a box whose axes are rigid, or periodic where
   the mode number along that axis is even.
+* A Gaussian pulse (profile "gaussian_pressure" or "gaussian_velocity") in a box whose walls
+  are all rigid or periodic ("box_modal"): the cosine / Fourier mode series of
+  `sphbench.methods.modal`, converged in the number of modes (chosen automatically from the
+  coefficients' spectral decay; see that module), with the velocity's vortical part kept.
 * A gas at rest without pistons stays at rest.
 
 Every function takes an optional wave-speed override `c` (default: the medium's) so that the
@@ -24,6 +28,7 @@ import pandas as pd
 
 from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
+from . import modal
 
 DEFAULT_POINTS = {1: 400, 2: 400, 3: 100}   # 400^3 samples would be ~3.6 GB per snapshot
 MIN_PROBE_SAMPLES = 1000
@@ -36,7 +41,8 @@ def _fail(scene, key, value, why):
 
 
 def kind(scene):
-    """'piston', 'standing_mode' or 'rest'; ConfigError if this scene has no exact solution."""
+    """'piston', 'standing_mode', 'box_modal' or 'rest'; ConfigError if there is no exact
+    solution for this scene."""
     prof = scene.initial.profile
     if scene.pistons:
         walls = [p.wall for p in scene.pistons]
@@ -65,10 +71,18 @@ def kind(scene):
                   f"a standing mode with mode[{a}] = {mode[a]} between {lo!r} and {hi!r} walls "
                   "(each axis needs rigid walls, or periodic walls and an even mode number)")
         return "standing_mode"
+    if prof in ("gaussian_velocity", "gaussian_pressure"):
+        for side, wall in scene.walls.items():
+            if wall not in ("rigid", "periodic"):
+                _fail(scene, f"walls.{side}", wall, f"a {prof} pulse with {side} = {wall!r} "
+                                                   "(supported: rigid or periodic walls)")
+        return "box_modal"
     if prof == "rest":
         return "rest"
     _fail(scene, "initial.profile", prof, f"profile {prof!r} (supported: 'rest', "
-                                          "'standing_mode', or 'rest' with one piston on axis 0)")
+                                          "'standing_mode', 'gaussian_pressure', "
+                                          "'gaussian_velocity', or 'rest' with one piston on "
+                                          "axis 0)")
 
 
 def _points(x, scene):
@@ -166,6 +180,29 @@ def standing_mode_velocity(x, t, scene, c=None):
     return v * np.sin(omega * t)
 
 
+# --------------------------------------------------------------------------- box modes
+
+_MODAL_CACHE = []           # [(scene, c, solution)], most recent last; scenes are not hashable
+_MODAL_CACHE_SIZE = 8
+
+
+def modal_solution(scene, c=None):
+    """The converged mode series (`modal.BoxModes`) of a 'box_modal' scene, cached per scene
+    object and wave speed."""
+    if kind(scene) != "box_modal":
+        raise ConfigError(scene.source, "initial.profile", scene.initial.profile,
+                          "the mode series is used for Gaussian pulses in rigid/periodic boxes")
+    c = _speed(scene, c)
+    for i, (sc, cc, sol) in enumerate(_MODAL_CACHE):
+        if sc is scene and cc == c:
+            _MODAL_CACHE.append(_MODAL_CACHE.pop(i))
+            return sol
+    sol = modal.from_scene(scene, c=c)
+    _MODAL_CACHE.append((scene, c, sol))
+    del _MODAL_CACHE[:-_MODAL_CACHE_SIZE]
+    return sol
+
+
 # --------------------------------------------------------------------------- public
 
 def pressure(scene, x, t, c=None):
@@ -175,6 +212,8 @@ def pressure(scene, x, t, c=None):
         return piston_pressure(x, t, scene, c)
     if which == "standing_mode":
         return standing_mode_pressure(x, t, scene, c)
+    if which == "box_modal":
+        return modal_solution(scene, c).pressure(_points(x, scene), t)
     return np.zeros(len(_points(x, scene)))
 
 
@@ -185,7 +224,30 @@ def velocity(scene, x, t, c=None):
         return piston_velocity(x, t, scene, c)
     if which == "standing_mode":
         return standing_mode_velocity(x, t, scene, c)
+    if which == "box_modal":
+        return modal_solution(scene, c).velocity(_points(x, scene), t)
     return np.zeros(_points(x, scene).shape)
+
+
+def energy(scene, t, c=None):
+    """Acoustic energy int p^2 / (2 rho0 c^2) + rho0 |v|^2 / 2 dV of a closed box [J/m^(3-dim)].
+
+    'box_modal': Parseval sum of the mode series (constant in time); 'standing_mode': the
+    closed form (A^2 prod_d L_d / (1 + [n_d > 0])) / (2 rho0 c^2); 'rest': 0. A piston does
+    work on the gas, so its scenes are refused.
+    """
+    which = kind(scene)
+    c = _speed(scene, c)
+    if which == "piston":
+        raise ConfigError(scene.source, "sources", [p.wall for p in scene.pistons],
+                          "the energy function is for closed boxes (no pistons)")
+    if which == "box_modal":
+        return modal_solution(scene, c).energy(t)
+    if which == "standing_mode":
+        prm = scene.initial.params
+        vol = np.prod([L if m == 0 else 0.5 * L for m, L in zip(prm["mode"], scene.length)])
+        return float(prm["amplitude"] ** 2 * vol / (2 * scene.medium.rho0 * c ** 2))
+    return 0.0
 
 
 def check(scene, settings):
@@ -193,16 +255,21 @@ def check(scene, settings):
     kind(scene)
 
 
-def sample_grid(scene, spacing=None):
-    """Cell-centred sample points (N, dim), 'ij' order, and the number per axis."""
+def grid_axes(scene, spacing=None):
+    """Cell-centred sample coordinates along each axis (list of arrays)."""
     counts = []
     for length in scene.length:
         n = DEFAULT_POINTS[scene.dim] if spacing is None else math.ceil(length / spacing - 1e-9)
         counts.append(max(int(n), 1))
-    axes = [lo + (np.arange(n) + 0.5) * length / n
+    return [lo + (np.arange(n) + 0.5) * length / n
             for lo, length, n in zip(scene.lower, scene.length, counts)]
+
+
+def sample_grid(scene, spacing=None):
+    """Cell-centred sample points (N, dim), 'ij' order, and the number per axis."""
+    axes = grid_axes(scene, spacing)
     mesh = np.meshgrid(*axes, indexing="ij")
-    return np.stack([m.ravel() for m in mesh], axis=1), counts
+    return np.stack([m.ravel() for m in mesh], axis=1), [len(a) for a in axes]
 
 
 def probe_times(scene, c=None):
@@ -214,6 +281,8 @@ def probe_times(scene, c=None):
         omega = _mode(scene, c)[2]
         if omega > 0:
             scales.append(2 * np.pi / omega)
+    if scene.initial.profile in ("gaussian_velocity", "gaussian_pressure"):
+        scales.append(10.0 * scene.initial.params["width"] / c)   # >= 10 samples per w / c
     n = max(MIN_PROBE_SAMPLES, math.ceil(100 * scene.t_end / min(scales)) + 1)
     return np.linspace(0.0, scene.t_end, min(n, 1_000_000))
 
@@ -231,12 +300,19 @@ def pressure_history(scene, point, times, c=None):
     if which == "standing_mode":
         omega = _mode(scene, _speed(scene, c))[2]
         return standing_mode_pressure(np.array([point]), 0.0, scene, c)[0] * np.cos(omega * times)
+    if which == "box_modal":
+        pts = np.asarray(point, dtype=float).reshape(1, scene.dim)
+        return modal_solution(scene, c).pressure_history(pts, times)[:, 0]
     return np.zeros(times.shape)
 
 
 def _probe_table(scene, c):
     t = probe_times(scene, c)
     cols = {"t": t}
+    if scene.probes and kind(scene) == "box_modal":          # all probes in one product
+        hist = modal_solution(scene, c).pressure_history(np.asarray(scene.probes), t)
+        cols.update({f"p{k}": hist[:, k] for k in range(len(scene.probes))})
+        return pd.DataFrame(cols)
     for k, pt in enumerate(scene.probes):
         cols[f"p{k}"] = pressure_history(scene, pt, t, c)
     return pd.DataFrame(cols)
@@ -247,17 +323,27 @@ def run(scene, settings, out_dir=None, progress=False):
     check(scene, settings)
     start = time.perf_counter()
     c = settings.get("c")               # not in the "exact" schema yet; honoured if present
+    axes = grid_axes(scene, settings.get("spacing"))
     x, counts = sample_grid(scene, settings.get("spacing"))
     writer = RunWriter(out_dir)
-    result = Result(method="exact", scene=scene.name, settings=dict(settings),
-                    meta={"grid": counts, "c": _speed(scene, c)})
+    meta = {"grid": counts, "c": _speed(scene, c)}
+    sol = None
+    if kind(scene) == "box_modal":
+        sol = modal_solution(scene, c)
+        meta["modal"] = sol.describe()
+    result = Result(method="exact", scene=scene.name, settings=dict(settings), meta=meta)
     for t in scene.snapshots:
         extra = {}
         for k, line in enumerate(scene.lines):
             pts = line.points()
             extra[f"line{k}_x"] = pts
             extra[f"line{k}_p"] = pressure(scene, pts, t, c)
-        snap = Snapshot(t, x, pressure(scene, x, t, c), velocity(scene, x, t, c), extra)
+        if sol is not None:           # tensor-grid evaluation: one matrix product per axis
+            p_t = sol.pressure_grid(axes, t).reshape(-1)
+            v_t = sol.velocity_grid(axes, t).reshape(-1, scene.dim)
+        else:
+            p_t, v_t = pressure(scene, x, t, c), velocity(scene, x, t, c)
+        snap = Snapshot(t, x, p_t, v_t, extra)
         result.snapshots.append(snap)
         writer.snapshot(snap)
         if progress:

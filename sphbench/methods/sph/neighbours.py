@@ -1,6 +1,8 @@
 """Cell-linked lists by counting sort (cell size = kernel support), and a brute-force reference."""
 from __future__ import annotations
 
+import functools
+
 import numba as nb
 import numpy as np
 
@@ -94,18 +96,24 @@ def _bounds(x):
     return lo, hi
 
 
-@nb.njit(parallel=True, cache=True)
-def _cell_ids(x, origin, inv_cell, ncell):
-    """Linear cell id (x fastest) of every particle."""
-    n, dim = x.shape
-    lin = np.empty(n, dtype=np.int64)
-    for i in nb.prange(n):
-        c = 0
-        for d in range(dim - 1, -1, -1):
-            k = min(max(int((x[i, d] - origin[d]) * inv_cell), 0), ncell[d] - 1)
-            c = c * ncell[d] + k
-        lin[i] = c
-    return lin
+@functools.lru_cache(maxsize=None)
+def _cell_ids(par):
+    """Linear cell id (x fastest) of every particle; threaded or not (small sets)."""
+    PAR = bool(par)
+
+    @nb.njit(parallel=PAR, cache=True)
+    def cell_ids(x, origin, inv_cell, ncell):
+        parallel_variant = PAR  # noqa: F841  (numba's cache key, see rhs._make_rhs)
+        n, dim = x.shape
+        lin = np.empty(n, dtype=np.int64)
+        for i in nb.prange(n):
+            c = 0
+            for d in range(dim - 1, -1, -1):
+                k = min(max(int((x[i, d] - origin[d]) * inv_cell), 0), ncell[d] - 1)
+                c = c * ncell[d] + k
+            lin[i] = c
+        return lin
+    return cell_ids
 
 
 @nb.njit(cache=True)
@@ -126,7 +134,7 @@ def _sort_ids(lin, ntot):
     return order, cell_start
 
 
-def cell_sort(x, cell_size):
+def cell_sort(x, cell_size, parallel=True):
     """The same cells as grid_for + cell_coords + counting_sort, without the (n, 3) cell
     coordinates: (order, cell_start, ncell)."""
     dim = x.shape[1]
@@ -136,7 +144,7 @@ def cell_sort(x, cell_size):
     origin = np.zeros(3)
     origin[:dim] = lo
     ncell[:dim] = np.maximum(1, np.floor((hi - lo) / cell_size).astype(np.int64) + 1)
-    lin = _cell_ids(x, origin, 1.0 / cell_size, ncell)
+    lin = _cell_ids(parallel)(x, origin, 1.0 / cell_size, ncell)
     order, cell_start = _sort_ids(lin, int(ncell.prod()))
     return order, cell_start, ncell
 

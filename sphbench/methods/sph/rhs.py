@@ -12,8 +12,11 @@ momentum equation only needs the pressure gradient, to which a constant p0 adds 
 continuum.
 
 Particles arrive sorted by cell (x fastest), so the cells of a row along x are one contiguous
-range. Each particle gathers its own sums (no atomics): pairs are visited from both
-sides, which costs twice the arithmetic but parallelises without conflicts.
+range. Each pair is evaluated once, from its earlier particle i over the forward half of the
+stencil, and added to both ends (grad_j W_ji = -grad_i W_ij; the other factors are symmetric).
+Conflicting writes are avoided by slabs along the slowest axis, run even ones then odd ones,
+with no atomics and no per-thread copies; the order of every sum is fixed by the grid, not by
+the thread count.
 """
 from __future__ import annotations
 
@@ -26,7 +29,7 @@ from ...kernels import shape_df, shape_f
 
 
 PARALLEL_MIN = 4096   # below this many particles, threads cost more than they save
-BLOCK = 64            # particles per parallel work item (one neighbour buffer each)
+MAX_SLABS = 256       # parallel work items per evaluation: enough to balance the threads
 CELL_DIV = 2          # cells of support / CELL_DIV: a (2 CELL_DIV + 1)^d stencil holds fewer
                       # candidates than 3^d cells of the full support (216 vs 373 in 3-D)
 
@@ -43,6 +46,43 @@ def make_rhs(dim, kid, av, bg):
     return rhs
 
 
+@nb.njit(cache=True, inline="always")
+def _dist2(xs, j, xi0, xi1, xi2, dim):
+    d0 = xi0 - xs[j, 0]
+    r2 = d0 * d0
+    if dim >= 2:
+        d1 = xi1 - xs[j, 1]
+        r2 += d1 * d1
+    if dim >= 3:
+        d2 = xi2 - xs[j, 2]
+        r2 += d2 * d2
+    return r2
+
+
+@nb.njit(cache=True)
+def _widest_row(cell_start, ncell, d):
+    """Most particles in 2 d + 1 consecutive cells of one row: bounds a stencil row."""
+    nx = ncell[0]
+    most = 0
+    for row in range(0, ncell[0] * ncell[1] * ncell[2], nx):
+        for cx in range(nx):
+            k = cell_start[row + min(cx + d, nx - 1) + 1] - cell_start[row + max(cx - d, 0)]
+            most = max(most, k)
+    return most
+
+
+def record_columns(dim, av, bg):
+    """Column of each per-particle input in the packed record (one row per particle, so the
+    physics pass reads one or two cache lines per neighbour): velocity, P_mom, P_energy, mass,
+    sound speed, density; absent terms have no column (-1)."""
+    pm = dim
+    pe = pm + 1 if bg else pm          # without subtraction both pressures are the same column
+    m = pe + 1
+    cs = m + 1 if av else -1
+    rho = m + 2 if av else -1
+    return pm, pe, m, cs, rho, m + 1 + 2 * int(av)
+
+
 @functools.lru_cache(maxsize=None)
 def _make_rhs(dim, kid, av, bg, par):
     """Compile (or load from numba's cache) one variant. Every argument is frozen into the
@@ -52,13 +92,20 @@ def _make_rhs(dim, kid, av, bg, par):
     YR = D if DIM >= 2 else 0   # neighbour-cell offsets only along existing axes
     ZR = D if DIM >= 3 else 0
     SA = DIM - 1                # slab axis: the slowest-varying axis of the cell order
+    PM, PE, M, CS, RH, _ = record_columns(DIM, AV, BG)
+    NROWS = (1 + YR) + ZR * (2 * YR + 1)   # rows of the forward half stencil
+    DR, DU, A = 0, 1, 2         # output columns: drho, du, acc[0:DIM]
 
-    @nb.njit(parallel=PAR, cache=True, fastmath=False)
-    def rhs(xs, vs, rhos, Pm, Pe, cs, ms, active, cell_start, ncell, h, support, sig,
-            alpha, beta, eta2, drho, acc, du, npairs):
+    # contract: fused multiply-adds only (rounding differs by an ulp, no reassociation)
+    @nb.njit(parallel=PAR, cache=True, fastmath={"contract"})
+    def rhs(xs, rec, active, cell_start, ncell, h, support, sig, alpha, beta, eta2, out,
+            npairs):
+        """Rates of the particles in cell order (xs positions, rec the packed record of
+        record_columns, active: rates wanted) into out[:, (drho, du, acc...)]; npairs sums to
+        the directed neighbour pairs with an active first particle."""
         # numba's cache tells closures apart by the values their body reads: without this
         # line the serial and parallel variants share one cache entry (the first compiled)
-        assert PAR == PAR
+        parallel_variant = PAR  # noqa: F841
         n = xs.shape[0]
         nx, ny, nz = ncell[0], ncell[1], ncell[2]
         r2max = (support * h) ** 2
@@ -67,23 +114,26 @@ def _make_rhs(dim, kid, av, bg, par):
         h2eta = eta2 * h * h
         # sums are accumulated in place (i and j of each pair), so start from zero
         for i in nb.prange(n):
-            drho[i] = 0.0
-            du[i] = 0.0
-            for d in range(DIM):
-                acc[i, d] = 0.0
+            for c in range(DIM + 2):
+                out[i, c] = 0.0
             npairs[i] = 0
-        # Slabs of D cells along the slab axis: a pair starting in slab s writes only to slabs
-        # s and s + 1, so all even slabs run concurrently, then all odd ones. Each slab is
-        # visited in a fixed order, so the sums do not depend on the thread count.
-        nslab = max(ncell[SA] // D, 1)
+        # Slabs of at least D cell layers along the slab axis: a pair starting in slab s writes
+        # only to slabs s and s + 1, so all even slabs run concurrently, then all odd ones.
+        # The slabs follow from the grid alone and each is visited in a fixed order, so the
+        # sums do not depend on the thread count.
+        cap = NROWS * _widest_row(cell_start, ncell, D)
+        nslab = max(min(ncell[SA] // D, MAX_SLABS), 1)
+        thick = ncell[SA] // nslab
         stride = 1 if SA == 0 else (nx if SA == 1 else nx * ny)   # cells per layer
         for phase in range(2):
             for k in nb.prange((nslab - phase + 1) // 2):
                 s = 2 * k + phase
-                c0 = s * D * stride
-                c1 = ncell[SA] * stride if s == nslab - 1 else (s + 1) * D * stride
-                # candidates that pass the distance test, per particle; grown on demand
-                nbr = np.empty(256, dtype=np.int64)
+                c0 = s * thick * stride
+                c1 = ncell[SA] * stride if s == nslab - 1 else (s + 1) * thick * stride
+                # candidates that pass the distance test, per particle (sized once: growing it
+                # in the loop would cost reference counting on every row). Unsigned indices
+                # spare numba's negative-index wraparound on every access.
+                nbr = np.empty(cap, dtype=np.uint64)
                 for c in range(c0, c1):
                     cx = c % nx
                     cy = (c // nx) % ny
@@ -110,28 +160,25 @@ def _make_rhs(dim, kid, av, bg, par):
                                 row = nx * (y + ny * z)
                                 j1 = cell_start[row + xhi]
                                 j0 = i + 1 if (dz == 0 and dy == 0) else cell_start[row + xlo]
-                                if cnt + (j1 - j0) > nbr.size:
-                                    grown = np.empty(2 * (cnt + j1 - j0), dtype=np.int64)
-                                    grown[:cnt] = nbr[:cnt]
-                                    nbr = grown
-                                for j in range(j0, j1):
-                                    d0 = xi0 - xs[j, 0]
-                                    r2 = d0 * d0
-                                    if DIM >= 2:
-                                        d1 = xi1 - xs[j, 1]
-                                        r2 += d1 * d1
-                                    if DIM >= 3:
-                                        d2 = xi2 - xs[j, 2]
-                                        r2 += d2 * d2
-                                    nbr[cnt] = j
-                                    cnt += (r2 < r2max) & (act_i | active[j])
+                                # ghosts pair only with active particles: test that only here
+                                if act_i:
+                                    for j in range(np.uint64(j0), np.uint64(j1)):
+                                        nbr[cnt] = j
+                                        cnt += _dist2(xs, j, xi0, xi1, xi2, DIM) < r2max
+                                else:
+                                    for j in range(np.uint64(j0), np.uint64(j1)):
+                                        nbr[cnt] = j
+                                        cnt += (_dist2(xs, j, xi0, xi1, xi2, DIM) < r2max) \
+                                            & active[j]
                         # pass 2: the physics of each pair, once, into both ends
-                        vi0 = vs[i, 0]
-                        vi1 = vs[i, 1] if DIM >= 2 else 0.0
-                        vi2 = vs[i, 2] if DIM >= 3 else 0.0
-                        Pmi = Pm[i]
-                        Pei = Pe[i] if BG else 0.0
-                        mi = ms[i]
+                        vi0 = rec[i, 0]
+                        vi1 = rec[i, 1] if DIM >= 2 else 0.0
+                        vi2 = rec[i, 2] if DIM >= 3 else 0.0
+                        Pmi = rec[i, PM]
+                        Pei = rec[i, PE]
+                        mi = rec[i, M]
+                        csi = rec[i, CS] if AV else 0.0
+                        rhoi = rec[i, RH] if AV else 0.0
                         a0 = 0.0
                         a1 = 0.0
                         a2 = 0.0
@@ -153,44 +200,48 @@ def _make_rhs(dim, kid, av, bg, par):
                             r = np.sqrt(r2)
                             # grad_i W = dW/dr * x_ij / r = -grad_j W
                             g = gfac * shape_df(KID, r * inv_h, DIM) / r
-                            vdotx = (vi0 - vs[j, 0]) * d0
+                            vdotx = (vi0 - rec[j, 0]) * d0
                             if DIM >= 2:
-                                vdotx += (vi1 - vs[j, 1]) * d1
+                                vdotx += (vi1 - rec[j, 1]) * d1
                             if DIM >= 3:
-                                vdotx += (vi2 - vs[j, 2]) * d2
+                                vdotx += (vi2 - rec[j, 2]) * d2
                             vdotg = vdotx * g      # the same seen from j: v_ji . grad_j W
-                            pij = Pmi + Pm[j]
-                            pe = (Pei + Pe[j]) if BG else pij
+                            pij = Pmi + rec[j, PM]
+                            pe = (Pei + rec[j, PE]) if BG else pij
                             if AV:
-                                if vdotx < 0.0:
-                                    mu = h * vdotx / (r2 + h2eta)
-                                    visc = (-alpha * 0.5 * (cs[i] + cs[j]) * mu
-                                            + beta * mu * mu) / (0.5 * (rhos[i] + rhos[j]))
-                                    pij += visc
-                                    pe += visc
-                            mj = ms[j]
+                                # mu = 0 for receding pairs makes Pi_ij exactly 0 without a
+                                # (badly predicted) branch
+                                mu = h * min(vdotx, 0.0) / (r2 + h2eta)
+                                visc = (-alpha * 0.5 * (csi + rec[j, CS]) * mu
+                                        + beta * mu * mu) / (0.5 * (rhoi + rec[j, RH]))
+                                pij += visc
+                                pe += visc
+                            mj = rec[j, M]
                             w = 0.5 * pe * vdotg
                             f = pij * g
                             dr += mj * vdotg
                             de += mj * w
-                            drho[j] += mi * vdotg
-                            du[j] += mi * w
-                            a0 -= mj * f * d0
-                            acc[j, 0] += mi * f * d0
+                            out[j, DR] += mi * vdotg
+                            out[j, DU] += mi * w
+                            fd = f * d0
+                            a0 -= mj * fd
+                            out[j, A] += mi * fd
                             if DIM >= 2:
-                                a1 -= mj * f * d1
-                                acc[j, 1] += mi * f * d1
+                                fd = f * d1
+                                a1 -= mj * fd
+                                out[j, A + 1] += mi * fd
                             if DIM >= 3:
-                                a2 -= mj * f * d2
-                                acc[j, 2] += mi * f * d2
+                                fd = f * d2
+                                a2 -= mj * fd
+                                out[j, A + 2] += mi * fd
                             nact += active[j]
-                        drho[i] += dr
-                        du[i] += de
-                        acc[i, 0] += a0
+                        out[i, DR] += dr
+                        out[i, DU] += de
+                        out[i, A] += a0
                         if DIM >= 2:
-                            acc[i, 1] += a1
+                            out[i, A + 1] += a1
                         if DIM >= 3:
-                            acc[i, 2] += a2
+                            out[i, A + 2] += a2
                         # directed pairs with an active end: their total is what is reported
                         npairs[i] += (cnt if act_i else 0) + nact
 

@@ -212,8 +212,8 @@ def warmup(scene, settings):
     order, cs = counting_sort(cc, ncell)
     z = np.zeros(n)
     for variant in (rhs.serial, rhs.parallel):
-        variant(x, x.copy(), z + 1, z, z, z + 1, z + 1, np.ones(n, dtype=np.bool_), cs, ncell,
-                1.0, 2.0, 1.0, 0.0, 0.0, 0.01, z.copy(), np.zeros((n, dim)), z.copy(),
+        variant(x, np.ones((n, dim + 5)), np.ones(n, dtype=np.bool_), cs, ncell,
+                1.0, 2.0, 1.0, 0.0, 0.0, 0.01, np.zeros((n, dim + 2)),
                 np.zeros(n, dtype=np.int64))
     shepard_sample(x[:1].copy(), x, z + 1, z + 1, z, 1.0, 2.0, 1.0, 0)
     return time.perf_counter() - t0

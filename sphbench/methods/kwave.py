@@ -1,0 +1,497 @@
+"""k-Wave (k-wave-python 0.6.2, NumPy backend) as a reference method: linear acoustics by the
+k-space pseudospectral scheme, rigid walls by the method of images.
+
+    p_t = -rho0 c^2 div v,    v_t = -grad p / rho0        (p: gauge pressure p - p0)
+
+Engine. k-wave-python's NumPy backend is ``kwave.solvers.kspace_solver.Simulation``; the public
+``kwave.kspaceFirstOrder(kgrid, medium, source, sensor, *, pml_size, pml_alpha, pml_inside,
+use_sg, use_kspace, smooth_p0, backend="python", device="cpu", dtype, quiet, ...)`` validates
+its input (``kwave.solvers.validation.validate_simulation``), optionally pads and smooths, and
+calls ``Simulation(...).run()``. This adapter runs the same validation and builds the same
+``Simulation`` (use_sg=True, use_kspace=True, float64, pml_size 0, pml_alpha 0, p0 not
+smoothed), then drives it with the documented ``setup()`` / ``step()`` interface, so that the
+full pressure field can be read at the snapshot steps without recording every field of every
+step (tests/test_kwave.py checks that the result equals ``kspaceFirstOrder``'s bit for bit).
+
+Offline import. ``import kwave`` (0.6.2, kwave/__init__.py) checks for its C++ binaries and,
+when they are missing, downloads them with ``urllib.request.urlretrieve`` at import time; there
+is no environment variable to skip it, and offline the URLError aborts the import. The NumPy
+backend needs no binary, so `_import_kwave` imports the package once, lazily (only when this
+method runs), with ``urllib.request.urlretrieve`` temporarily replaced by a stub that raises
+TimeoutError without touching the network -- the branch kwave's own downloader handles by
+logging and carrying on -- and with logging muted for that import only; the real urlretrieve
+is put back afterwards (also inside kwave). Nothing in site-packages is changed.
+
+Time stepping and exactness. With use_sg and use_kspace, k-Wave's leapfrog uses the
+operators i k exp(+-i k dx/2) kappa with kappa = sinc(c |k| dt / 2), so in a homogeneous
+lossless medium every Fourier mode obeys p^{n+1} - 2 cos(c|k|dt) p^n + p^{n-1} = 0, i.e. the
+phase is exact for any dt; and its start from p0 (u(-dt/2) = dt/(2 rho0) grad_kappa p0) is
+exactly the sampled solution p(t) = cos(c|k|t) p0. A band-limited linear case is therefore
+reproduced to rounding error (tests/test_kwave.py: standing modes of rigid 1-D / 2-D boxes
+within 3e-15 of the amplitude in pressure, 1.5e-14 in velocity; bound asserted 1e-12).
+source.p0 is passed unsmoothed (smooth_p0=False: k-Wave's default Blackman smoothing would
+filter the data).
+
+Rigid walls by images. Each rigid axis of length L with N cells becomes a periodic axis of
+length 2L and 2N cells: the physical cells x_i = lower + (i + 1/2) dx, i < N, followed by their
+mirror image about the upper wall (which, periodically continued, is also the image about the
+lower wall). Pressure and tangential velocity are extended evenly, the normal velocity oddly;
+the even/odd symmetry is preserved by the evolution, so the normal velocity vanishes on the
+walls and the physical half is exactly the rigid-box solution. Periodic scene axes stay
+periodic with N cells (same cell-centred points). The PML is switched off (pml_size 0,
+pml_alpha 0; the adapter asserts that all PML factors are exactly 1). Piston walls are refused.
+
+Initial velocity. k-Wave's only initial condition is the pressure source.p0 (its velocity
+sources u_mask/ux are time-varying injections on the staggered grid at t = -dt/2, not an
+initial state). An initial velocity u0 (profile gaussian_velocity) is reduced exactly:
+split u0 = u0_par + u0_perp (gradient / solenoidal parts, spectrally on the extended grid);
+u0_perp is steady and makes no pressure; the pressure solves p(0) = 0, p_t(0) = f with
+f = -rho0 c^2 div u0, i.e. p(t) = sin(wt)/w f per mode, w = c |k|. If Q is k-Wave's field from
+p0 = q, Q_n = cos(n theta) q per mode (theta = w dt), the trapezoid sum of the samples is
+dt [Q_0/2 + Q_1 + ... + Q_{n-1} + Q_n/2] = dt cot(theta/2) sin(n theta) / 2 q, so starting
+from the pre-filtered q = M f, M = tan(theta/2) / (theta/2) (M(0) = 1), it equals
+sin(w n dt)/w f exactly, pointwise in space (so probes and lines follow from the same running
+sums). Exact to rounding, no quadrature error; M needs theta/2 < pi/2 for every grid mode, which
+the CFL limit below guarantees. The velocity is v_n = u0_perp + F^-1[i k Q^_n /
+(rho0 c^2 |k|^2 M)] (= u0_par cos(w t) per mode). For a pressure start (gaussian_pressure,
+standing_mode) the pressure is Q_n itself and v_n = -(1/rho0) grad of the time integral of p,
+again dt M applied to the trapezoid sum. A state with both a velocity and a pressure runs two
+k-Wave simulations and adds them (linearity). Note: an initial normal velocity that does not
+vanish on a rigid wall is odd-extended with a jump (Gibbs); that is the data, not the method.
+
+Sampling. dt is one fixed step (k-Wave's kgrid has one dt): the largest dt <= the requested
+one (kwave.dt, else kwave.cfl dx / c) that makes every snapshot time and time.end an integer
+number of steps. Snapshots are the cell-centred grid of the physical box. Lines and probes use
+trigonometric (band-limited, exact for this representation) interpolation on the extended
+periodic grid (kwave.interpolation = "spectral", default) or multilinear on that grid
+("linear"); probes are sampled every step.
+
+Stability / accuracy limit: c dt / dx <= 2 / (pi sqrt(dim)) (k-Wave's pseudospectral limit,
+Tabei et al. 2002, that validate_simulation warns about); enforced by `check`.
+
+Cost: wall_time_s is the time-stepping loop (k-Wave steps, running sums, probe sampling);
+snapshot assembly and writing are reported apart as output_time_s. compile_time_s = the one-off
+import of kwave (first use in the process, else 0) + setup (kWaveGrid, Simulation.setup,
+initial data, spectral operators). steps = time steps of size dt (k-Wave's Nt = steps + 1: its
+first step() call only installs p0). dof = cells of the physical box; dof_simulated = points
+of the simulated (2^rigid-axes times larger) grid, times the number of k-Wave runs.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import sys
+import time
+from fractions import Fraction
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ConfigError, UnstableRunError
+from ..result import Result, RunWriter, Snapshot
+
+AXES = "xyz"
+DEFAULT_CFL = 0.3
+TIME_TOL = 1e-10            # relative tolerance for a snapshot time to be a whole step
+MAX_STEP_FACTOR = 10        # commensurate dt may shrink the step at most this much
+SUPPORTED = "k-Wave adapter supports rigid and periodic walls"
+
+
+def cfl_limit(dim):
+    """k-Wave's pseudospectral stability limit on c dt / dx (validate_cfl)."""
+    return 2.0 / (math.pi * math.sqrt(dim))
+
+
+# =========================================================================== offline import
+
+_KW = {}
+
+
+def _import_kwave():
+    """(namespace of the kwave pieces used, seconds the import took: 0 if already done)."""
+    if "ns" in _KW:
+        return _KW["ns"], 0.0
+    start = time.perf_counter()
+    if "kwave" not in sys.modules:
+        import urllib.request
+        real = urllib.request.urlretrieve
+
+        def offline(url, *args, **kwargs):
+            raise TimeoutError(f"sphbench: not downloading {url} (the k-Wave adapter uses the "
+                               "NumPy backend, which needs no binary)")
+
+        muted = logging.root.manager.disable
+        urllib.request.urlretrieve = offline
+        logging.disable(logging.CRITICAL)
+        try:
+            import kwave
+        finally:
+            urllib.request.urlretrieve = real
+            logging.disable(muted)
+        if getattr(kwave, "urlretrieve", None) is offline:
+            kwave.urlretrieve = real
+    import kwave
+    from kwave.kgrid import kWaveGrid
+    from kwave.kmedium import kWaveMedium
+    from kwave.ksensor import kSensor
+    from kwave.ksource import kSource
+    from kwave.solvers.kspace_solver import Simulation
+    from kwave.solvers.validation import validate_simulation
+    ns = dict(version=getattr(kwave, "__version__", "?"), kWaveGrid=kWaveGrid,
+              kWaveMedium=kWaveMedium, kSensor=kSensor, kSource=kSource,
+              Simulation=Simulation, validate_simulation=validate_simulation)
+    _KW["ns"] = ns
+    return ns, time.perf_counter() - start
+
+
+# =========================================================================== validation
+
+def _speed(scene, settings):
+    return float(settings.get("c") or scene.medium.c)
+
+
+def _cells(scene, dx):
+    out = []
+    for a, length in enumerate(scene.length):
+        ratio = length / dx
+        n = round(ratio)
+        if abs(ratio - n) > 1e-9 * ratio:
+            raise ConfigError(scene.source, "kwave.dx", dx,
+                              f"the domain length along {AXES[a]} ({length:.6g} m) must be an "
+                              f"integer multiple of dx (L/dx = {ratio:.9g})")
+        if n < 2:
+            raise ConfigError(scene.source, "kwave.dx", dx, f"must be <= half the domain length "
+                                                            f"along {AXES[a]} ({length / 2:.6g} m)")
+        out.append(int(n))
+    return out
+
+
+def _rigid_axes(scene):
+    rigid = []
+    for a in range(scene.dim):
+        for end in ("lower", "upper"):
+            side = f"{AXES[a]}_{end}"
+            w = scene.walls[side]
+            if w not in ("rigid", "periodic"):
+                raise ConfigError(scene.source, f"walls.{side}", w, SUPPORTED)
+        rigid.append(scene.walls[f"{AXES[a]}_lower"] == "rigid")
+    if scene.pistons:
+        raise ConfigError(scene.source, "sources", [p.wall for p in scene.pistons], SUPPORTED)
+    return rigid
+
+
+def _dt_max(scene, settings):
+    c, dx = _speed(scene, settings), float(settings["dx"])
+    dt = settings.get("dt")
+    if dt is not None:
+        key, value = "kwave.dt", float(dt)
+        dt = float(dt)
+    else:
+        cfl = float(settings.get("cfl") or DEFAULT_CFL)
+        key, value = "kwave.cfl", cfl
+        dt = cfl * dx / c
+    lim = cfl_limit(scene.dim)
+    if c * dt / dx > lim * (1 + 1e-12):
+        raise ConfigError(scene.source, key, value,
+                          f"c dt / dx = {c * dt / dx:.4g} exceeds k-Wave's pseudospectral limit "
+                          f"2 / (pi sqrt({scene.dim})) = {lim:.4g}")
+    return dt
+
+
+def time_grid(scene, dt_max):
+    """(dt, total steps, {step: [snapshot times]}): one fixed dt <= dt_max hitting every
+    snapshot time and time.end on a whole step."""
+    t_end = scene.t_end
+    n_min = max(1, math.ceil(t_end / dt_max * (1 - 1e-12)))
+    den = 1
+    for t in scene.snapshots:
+        frac = Fraction(t / t_end).limit_denominator(10 ** 7)
+        if abs(float(frac) - t / t_end) > TIME_TOL:
+            den = None
+            break
+        den = den * frac.denominator // math.gcd(den, frac.denominator)
+    if den is None or den * math.ceil(n_min / den) > MAX_STEP_FACTOR * n_min + 1000:
+        raise ConfigError(scene.source, "record.snapshots", list(scene.snapshots),
+                          "k-Wave runs with one fixed time step; the snapshot times must be "
+                          f"simple fractions of time.end = {t_end:g} s so that a step <= "
+                          f"{dt_max:.4g} s divides all of them")
+    n = den * math.ceil(n_min / den)
+    dt = t_end / n
+    at = {}
+    for t in scene.snapshots:
+        at.setdefault(int(round(t / dt)), []).append(t)
+    return dt, n, at
+
+
+def check(scene, settings):
+    """Raise ConfigError (naming the key) before any work; imports nothing heavy."""
+    _rigid_axes(scene)
+    _cells(scene, float(settings["dx"]))
+    time_grid(scene, _dt_max(scene, settings))
+
+
+# =========================================================================== grids
+
+class Box:
+    """Cell-centred grid of the physical box and its periodic image extension."""
+
+    def __init__(self, lower, dx, cells, rigid):
+        self.lower = tuple(float(v) for v in lower)
+        self.dx = float(dx)
+        self.cells = tuple(cells)
+        self.rigid = tuple(rigid)
+        self.dim = len(cells)
+        self.shape = tuple(2 * n if r else n for n, r in zip(cells, rigid))   # simulated
+        self.phys = tuple(slice(0, n) for n in cells)
+        k, kd = [], []
+        for a, m in enumerate(self.shape):
+            ka = 2 * np.pi * np.fft.fftfreq(m, d=self.dx)
+            kda = ka.copy()
+            if m % 2 == 0:
+                kda[m // 2] = 0.0                 # derivative of the Nyquist mode: 0
+            sh = [1] * self.dim
+            sh[a] = m
+            k.append(ka.reshape(sh))
+            kd.append(kda.reshape(sh))
+        self.k, self.kd = k, kd
+        self.kmag = np.sqrt(sum(ka ** 2 for ka in k))
+        self.kd2 = sum(ka ** 2 for ka in kd)
+
+    @property
+    def size(self):
+        return int(np.prod(self.cells))
+
+    @property
+    def size_simulated(self):
+        return int(np.prod(self.shape))
+
+    def axes(self):
+        return [lo + (np.arange(n) + 0.5) * self.dx for lo, n in zip(self.lower, self.cells)]
+
+    def points(self):
+        mesh = np.meshgrid(*self.axes(), indexing="ij")
+        return np.stack([m.ravel() for m in mesh], axis=1)
+
+    def extend(self, values, odd_axis=None):
+        """Physical-cell values (N,) in 'ij' order -> the simulated periodic grid; the mirror
+        copy is even, or odd along `odd_axis` (a normal velocity component)."""
+        f = np.asarray(values, float).reshape(self.cells)
+        for a in range(self.dim):
+            if self.rigid[a]:
+                sign = -1.0 if a == odd_axis else 1.0
+                f = np.concatenate([f, sign * np.flip(f, axis=a)], axis=a)
+        return f
+
+    def restrict(self, field):
+        return np.asarray(field)[self.phys].reshape(-1).copy()
+
+    # ---------------------------------------------------------------- interpolation
+    def weights(self, pts, method):
+        """Per-axis dense weights [(P, M_a)] on the simulated grid for points (P, dim)."""
+        pts = np.atleast_2d(np.asarray(pts, float)).reshape(-1, self.dim)
+        out = []
+        for a, m in enumerate(self.shape):
+            s = (pts[:, a, None] - self.lower[a]) / self.dx - 0.5 - np.arange(m)[None, :]
+            s = (s + m / 2.0) % m - m / 2.0          # nearest periodic distance, in cells
+            if method == "spectral":
+                arg = np.pi * s / m
+                den = m * (np.tan(arg) if m % 2 == 0 else np.sin(arg))
+                tiny = np.abs(s) < 1e-13
+                w = np.where(tiny, 1.0, np.sin(np.pi * s) / np.where(tiny, 1.0, den))
+            else:
+                w = np.clip(1.0 - np.abs(s), 0.0, None)
+            out.append(w)
+        return out
+
+    @staticmethod
+    def contract(field, weights):
+        t = np.tensordot(weights[0], field, axes=(1, 0))        # (P, M1, ...)
+        for w in weights[1:]:
+            t = np.einsum("pj...,pj->p...", t, w)
+        return t
+
+
+# =========================================================================== one k-Wave run
+
+class _Run:
+    """One k-Wave simulation from an initial pressure q, with the running sums that turn it
+    into the pressure / velocity of a pressure start ("p") or a velocity start ("u")."""
+
+    def __init__(self, kw, box, kind, q, c, rho0, dt, nt, probe_w, u0=None):
+        self.box, self.kind, self.c, self.rho0, self.dt = box, kind, c, rho0, dt
+        self.u0 = u0
+        d = box.dim
+        kgrid = kw["kWaveGrid"](list(box.shape), [box.dx] * d)
+        kgrid.setTime(int(nt), float(dt))
+        medium = kw["kWaveMedium"](sound_speed=c, density=rho0)
+        source = kw["kSource"]()
+        source.p0 = np.ascontiguousarray(q, dtype=np.float64)
+        sensor = kw["kSensor"](record=["p_final"])     # nothing recorded per step
+        pml = (0,) * d
+        kw["validate_simulation"](kgrid, medium, source, sensor, pml_size=pml)
+        self.sim = kw["Simulation"](kgrid, medium, source, sensor, device="cpu", use_sg=True,
+                                    use_kspace=True, smooth_p0=False, pml_size=pml,
+                                    pml_alpha=(0.0,) * d, quiet=True, dtype=np.float64).setup()
+        for f in list(self.sim.pml_list) + list(self.sim.pml_sg_list):
+            if not np.all(np.asarray(f) == 1.0):
+                raise RuntimeError("k-Wave PML is not inactive")
+        self.sum = np.zeros(box.shape)
+        self.first = None
+        self.probe_w = probe_w
+        self.probe_sum = np.zeros(len(probe_w[0]) if probe_w else 0)
+        self.probe_first = None
+
+    def step(self):
+        """Advance one step; returns the probe values (pressure) of this time level."""
+        self.sim.step()
+        p = self.sim.p
+        self.sum += p
+        if self.first is None:
+            self.first = np.array(p, copy=True)
+        if self.probe_w is None:
+            return None
+        vals = Box.contract(p, self.probe_w)
+        self.probe_sum += vals
+        if self.probe_first is None:
+            self.probe_first = vals.copy()
+        if self.kind == "p":
+            return vals
+        return self.dt * (self.probe_sum - 0.5 * (self.probe_first + vals))
+
+    def _m(self):
+        half = 0.5 * self.c * self.box.kmag * self.dt
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(half == 0.0, 1.0, np.tan(half) / np.where(half == 0.0, 1.0, half))
+
+    def fields(self):
+        """Pressure and velocity components on the simulated grid at the current level."""
+        b, qn = self.box, np.asarray(self.sim.p)
+        integral = self.dt * (self.sum - 0.5 * (self.first + qn))    # trapezoid sum
+        if self.kind == "p":
+            ih = np.fft.fftn(integral) * self._m()                # = time integral of p
+            vel = [np.real(np.fft.ifftn(-1j * b.kd[a] / self.rho0 * ih)) for a in range(b.dim)]
+            return qn.copy(), vel
+        qh = np.fft.fftn(qn)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            g = np.where(b.kd2 > 0, 1.0 / (self.rho0 * self.c ** 2 * np.where(b.kd2 > 0, b.kd2, 1)
+                                           * self._m()), 0.0)
+        uh = [np.fft.fftn(u) for u in self.u0]
+        div = sum(b.kd[a] * uh[a] for a in range(b.dim))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            proj = np.where(b.kd2 > 0, div / np.where(b.kd2 > 0, b.kd2, 1), 0.0)
+        vel = [np.real(np.fft.ifftn(uh[a] - b.kd[a] * proj + 1j * b.kd[a] * g * qh))
+               for a in range(b.dim)]
+        return integral, vel
+
+
+def _velocity_source(box, u_ext, c, rho0, dt):
+    """q = M f, f = -rho0 c^2 div u0 (spectral, on the simulated grid)."""
+    div_h = sum(1j * box.kd[a] * np.fft.fftn(u_ext[a]) for a in range(box.dim))
+    half = 0.5 * c * box.kmag * dt
+    m = np.where(half == 0.0, 1.0, np.tan(half) / np.where(half == 0.0, 1.0, half))
+    return np.real(np.fft.ifftn(-rho0 * c ** 2 * m * div_h))
+
+
+# =========================================================================== method entry
+
+def run(scene, settings, out_dir=None, progress=False):
+    """Run a scene; snapshots stream to out_dir (RunWriter), probes every step."""
+    check(scene, settings)
+    kw, import_s = _import_kwave()
+    t_setup = time.perf_counter()
+    c, rho0, dx = _speed(scene, settings), scene.medium.rho0, float(settings["dx"])
+    dt, nsteps, snap_at = time_grid(scene, _dt_max(scene, settings))
+    method = settings.get("interpolation") or "spectral"
+    box = Box(scene.lower, dx, _cells(scene, dx), _rigid_axes(scene))
+    x = box.points()
+    v_init, p_init = scene.initial.fields(x, scene)
+    probe_w = box.weights(np.asarray(scene.probes), method) if scene.probes else None
+
+    runs = []
+    has_u = bool(np.any(v_init != 0.0))
+    if np.any(p_init != 0.0) or not has_u:
+        runs.append(_Run(kw, box, "p", box.extend(p_init), c, rho0, dt, nsteps + 1, probe_w))
+    if has_u:
+        u_ext = [box.extend(v_init[:, a], odd_axis=a) for a in range(box.dim)]
+        q = _velocity_source(box, u_ext, c, rho0, dt)
+        runs.append(_Run(kw, box, "u", q, c, rho0, dt, nsteps + 1, probe_w, u0=u_ext))
+    setup_s = time.perf_counter() - t_setup
+
+    writer = RunWriter(out_dir)
+    result = Result(method="kwave", scene=scene.name, settings=dict(settings), meta={
+        "c": c, "dt": dt, "cfl": c * dt / dx, "cfl_limit": cfl_limit(box.dim),
+        "grid": list(box.cells), "grid_simulated": list(box.shape),
+        "rigid_axes": [AXES[a] for a in range(box.dim) if box.rigid[a]],
+        "initial_route": [r.kind for r in runs], "interpolation": method,
+        "pml_active": False, "kwave_version": kw["version"],
+        "kwave_backend": "python (NumPy), kwave.solvers.kspace_solver.Simulation"})
+    lines = [ln.points() for ln in scene.lines]
+    line_w = [box.weights(pts, method) for pts in lines]
+    probe_p = np.zeros((nsteps + 1, len(scene.probes)))
+    diag = []
+    bar = None
+    if progress:
+        try:
+            from tqdm import tqdm
+            bar = tqdm(total=nsteps, desc="kwave", unit="step")
+        except ImportError:
+            bar = None
+
+    def output(step):
+        fields = [r.fields() for r in runs]
+        p_ext = sum(f[0] for f in fields)
+        v_ext = [sum(f[1][a] for f in fields) for a in range(box.dim)]
+        p = box.restrict(p_ext)
+        v = np.stack([box.restrict(va) for va in v_ext], axis=1)
+        energy = float(np.sum(p ** 2 / (2 * rho0 * c ** 2) + 0.5 * rho0 * np.sum(v ** 2, axis=1))
+                       * dx ** box.dim)
+        for t in snap_at[step]:
+            extra = {}
+            for k, pts in enumerate(lines):
+                extra[f"line{k}_x"] = pts
+                extra[f"line{k}_p"] = Box.contract(p_ext, line_w[k])
+            snap = Snapshot(t, x, p, v, extra)
+            result.snapshots.append(snap)
+            writer.snapshot(snap)
+            diag.append((t, step, energy))
+        return bool(np.all(np.isfinite(p)) and np.all(np.isfinite(v)))
+
+    start, io_s, ok = time.perf_counter(), 0.0, True
+    for step in range(nsteps + 1):
+        vals = [r.step() for r in runs]
+        if probe_w is not None:
+            probe_p[step] = sum(vals)
+        if step in snap_at:
+            t_out = time.perf_counter()
+            ok = output(step)
+            io_s += time.perf_counter() - t_out
+            if not ok:
+                break
+        if bar is not None and step:
+            bar.update(1)
+    wall = time.perf_counter() - start - io_s
+    if bar is not None:
+        bar.close()
+
+    done = step
+    t_probe = dt * np.arange(done + 1)
+    if ok:
+        t_probe[-1] = scene.t_end
+    cols = {"t": t_probe}
+    for k in range(len(scene.probes)):
+        cols[f"p{k}"] = probe_p[:done + 1, k]
+    result.probes = pd.DataFrame(cols)
+    result.diagnostics = pd.DataFrame(diag, columns=["t", "step", "energy"])
+    result.cost = {"wall_time_s": wall, "compile_time_s": import_s + setup_s,
+                   "import_time_s": import_s, "setup_time_s": setup_s, "output_time_s": io_s,
+                   "steps": done, "dof": box.size, "cells": box.size,
+                   "dof_simulated": box.size_simulated * len(runs), "kwave_runs": len(runs),
+                   "steps_per_s": done / wall if wall > 0 else None,
+                   "cell_updates_per_s": (box.size_simulated * len(runs) * done / wall
+                                          if wall > 0 else None)}
+    if not ok:
+        msg = f"k-Wave run produced non-finite values by step {done} (t = {done * dt:.6g} s)"
+        writer.finish(result, status="unstable", message=msg)
+        raise UnstableRunError(msg)
+    writer.finish(result)
+    return result

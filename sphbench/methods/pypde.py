@@ -1,0 +1,607 @@
+"""py-pde method: the scalar wave equation for the gauge pressure, solved by py-pde's WavePDE.
+
+    p_tt = c^2 lap p,   as   u_t = v,  v_t = c^2 lap u   (py-pde's WavePDE, fields u, v)
+
+with u = p (gauge pressure p - p0) and v = p_t. Linear acoustics (p_t = -rho0 c^2 div w,
+w_t = -grad p / rho0, w the acoustic velocity) gives this equation for p, with the initial
+data u(0) = p(0) and v(0) = p_t(0) = -rho0 c^2 div w(0).
+
+Grid: py-pde's CartesianGrid over the scene box, cells of size dx (cell-centred points
+x_i = lower + (i + 1/2) dx); the Laplacian is py-pde's standard second-order (2 d + 1)-point
+stencil. Rigid walls are Neumann conditions on p ({"derivative": 0}: the ghost cell mirrors
+the first cell), periodic walls a periodic grid axis; pistons are refused (a moving wall
+needs an inhomogeneous, time-dependent Neumann condition dp/dn = -rho0 dV/dt and the
+displacement it implies -- not implemented here).
+
+Initial rate v(0) = -rho0 c^2 div w(0) is analytic for every profile in sphbench.scene:
+zero for "rest", "gaussian_pressure" and "standing_mode" (no initial velocity), and for
+"gaussian_velocity" (w = A g, g = exp(-|x - x0|^2 / width^2)) div w = -2 g sum_a A_a
+(x_a - x0_a) / width^2. Any other profile falls back to a fourth-order central difference
+of `Initial.fields` with step 1e-3 dx (truncation ~ 1e-12 (dx / L_feature)^4, round-off
+~ 1e-13 |w| / dx: far below the scheme's own O(dx^2) error).
+
+Time stepping: py-pde's RungeKuttaSolver with adaptive=False -- the classical fourth-order
+Runge-Kutta method at a fixed step. Its stability region meets the imaginary axis on
+|z| <= 2 sqrt(2); the semi-discrete wave equation has eigenvalues +-i c sqrt(mu) with mu the
+eigenvalues of -lap_h, at most 4 d / dx^2 (periodic, reached by the checkerboard mode of an
+even grid; Neumann cells stay just below it). Hence the limit
+
+    c dt / dx <= sqrt(2 / d):  1.4142 (1-D), 1.0 (2-D), 0.8165 (3-D),
+
+enforced wall-free as for fdtd (tests/test_pypde.py runs 0.99 x and 1.02 x the limit). Below
+it RK4 damps slightly (|R(iy)|^2 = 1 - y^6/72 + y^8/576). py-pde's other fixed-step explicit
+steppers -- "euler" (|1 + iy| > 1) and "adams-bashforth" (AB2) -- have no stable step for
+an undamped wave equation (their stability regions touch the imaginary axis only at 0), so
+check() refuses them; "crank-nicolson" is implicit and iterates to a fixed point with an
+absolute tolerance, and is not offered.
+
+Snapshot times: py-pde's fixed stepper takes round((t1 - t0) / dt) steps of exactly dt, and
+every distinct dt is a fresh numba compilation. One step h = t_end / M <= dt is chosen for
+the whole run so that every snapshot time is an integer number of steps (M searched from
+ceil(t_end / dt) up to about twice that: the most snapshot times on the grid, then the
+fewest steps); a snapshot left off the grid (times not commensurate) is taken by one extra
+RK4 step of the remaining length on a copy of the state, done by py-pde's numpy backend
+(same scheme, no compilation), while the run continues on the uniform grid.
+
+Compilation: py-pde compiles (numba.jit with explicit signatures, no on-disk cache) the
+right-hand side, the single step and the step loop inside `solver.make_stepper(state, dt)`;
+the closures capture dt, the grid and the boundary conditions, so every make_stepper
+(hence every `PDEBase.solve` / `Controller.run`) compiles again, also within one process.
+This module builds the stepper once per run and times make_stepper plus one step on a
+scratch copy as compile_time_s; wall_time_s is the stepping loop (with probes and guards).
+Steppers are kept per process for identical (grid, walls, dt, c, stepper, backend), the only
+things they capture, so a repeated discretisation reuses one (compile_time_s ~ 0,
+meta["stepper_reused"] = True); on 2 cores the first numba stepper of a process took ~24-34 s
+and each further one ~11 s (2-D, any grid size).
+
+Velocity in snapshots: WavePDE does not carry the acoustic velocity. It is reconstructed
+exactly in the continuum as w(t) = w(0) - grad(Phi) / rho0 with Phi = int_0^t p, and
+lap Phi = (p_t(t) - p_t(0)) / c^2 (from p_tt = c^2 lap p): a Poisson solve diagonalised by
+the DCT-II (Neumann axes) and the FFT (periodic axes) for the same 2 d + 1 stencil, then a
+central-difference gradient (mirror ghost at rigid walls).
+
+Probes and line samples: multilinear interpolation of the cell values, with py-pde's ghost
+cells at the walls (Neumann: the ghost equals the first cell, so the value is constant over
+the half cell next to a wall -- correct to O(dx^2) since dp/dn = 0 there).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ConfigError, UnstableRunError
+from ..result import Result, RunWriter, Snapshot
+
+AXES = "xyz"
+RK4_IMAGINARY_REACH = 2.0 * math.sqrt(2.0)     # RK4 stability on the imaginary axis
+UNSTABLE_STEPPERS = {
+    "euler": "explicit Euler amplifies every oscillation, |1 + i omega dt| > 1, at any dt",
+    "adams-bashforth": "two-step Adams-Bashforth amplifies every oscillation (growth ~ "
+                       "(omega dt)^4 / 4 per step) at any dt",
+}
+DEFAULT_FRACTION = 0.5          # default dt: half the stability limit
+GROWTH_LIMIT = 1e3              # guard: wave energy above 1e3 x its initial value
+STEP_TOL = 1e-7                 # |t / h - integer| below this counts as on the time grid
+MAX_SEARCH = 20000              # step counts tried when looking for a common step
+STEPPER_CACHE_SIZE = 8          # compiled steppers kept per process (same grid, dt, c, bc)
+_STEPPER_CACHE = {}
+
+
+# =========================================================================== limits
+
+def cfl_number(dim, stepper="runge-kutta"):
+    """Largest stable c dt / dx of the stepper with the standard Laplacian (0: none)."""
+    if stepper != "runge-kutta":
+        return 0.0
+    return RK4_IMAGINARY_REACH / (2.0 * math.sqrt(dim))          # = sqrt(2 / dim)
+
+
+def stability_limit(dim, dx, c, stepper="runge-kutta"):
+    """Largest stable time step [s]."""
+    return cfl_number(dim, stepper) * dx / c
+
+
+def amplification(y):
+    """|R(i y)| of classical RK4 for the oscillation y = omega dt."""
+    z = 1j * np.asarray(y, float)
+    return np.abs(1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24)
+
+
+# =========================================================================== validation
+
+def _speed(scene, settings):
+    return float(settings.get("c") or scene.medium.c)
+
+
+def _time_step(scene, settings):
+    dt = settings.get("dt")
+    if dt is None:
+        dt = DEFAULT_FRACTION * stability_limit(scene.dim, float(settings["dx"]),
+                                                _speed(scene, settings))
+    return float(dt)
+
+
+def _periodic_axes(scene, source):
+    periodic = []
+    for a in range(scene.dim):
+        for end in ("lower", "upper"):
+            side = f"{AXES[a]}_{end}"
+            wall = scene.walls[side]
+            if wall not in ("rigid", "periodic"):
+                raise ConfigError(source, f"walls.{side}", wall,
+                                  "the pypde method supports rigid (Neumann) and periodic "
+                                  "walls only; a piston needs a moving-wall condition")
+        periodic.append(scene.wall(a, "lower") == "periodic")
+    return tuple(periodic)
+
+
+def _cells(scene, dx, source):
+    shape = []
+    for a, length in enumerate(scene.length):
+        ratio = length / dx
+        n = round(ratio)
+        if abs(ratio - n) > 1e-9 * ratio:
+            raise ConfigError(source, "pypde.dx", dx,
+                              f"the domain length along {AXES[a]} ({length:.6g} m) must be an "
+                              f"integer multiple of dx (L/dx = {ratio:.9g})")
+        if n < 2:
+            raise ConfigError(source, "pypde.dx", dx, f"must be <= half the domain length "
+                                                      f"along {AXES[a]} ({length / 2:.6g} m)")
+        shape.append(int(n))
+    return tuple(shape)
+
+
+def check(scene, settings):
+    """Raise ConfigError (walls.<side>, pypde.dx, pypde.stepper, pypde.dt) before any work."""
+    source = scene.source or "<settings>"
+    _periodic_axes(scene, source)
+    dx = float(settings["dx"])
+    _cells(scene, dx, source)
+    stepper = settings.get("stepper", "runge-kutta")
+    if stepper in UNSTABLE_STEPPERS:
+        raise ConfigError(source, "pypde.stepper", stepper,
+                          f"unstable for the undamped wave equation: "
+                          f"{UNSTABLE_STEPPERS[stepper]}; use runge-kutta")
+    if stepper != "runge-kutta":
+        raise ConfigError(source, "pypde.stepper", stepper, "allowed: runge-kutta")
+    c, dt = _speed(scene, settings), _time_step(scene, settings)
+    limit = stability_limit(scene.dim, dx, c, stepper)
+    if dt > limit * (1 + 1e-12):
+        raise ConfigError(source, "pypde.dt", dt,
+                          f"must be <= the stability limit {limit:.4g} s (c dt/dx <= "
+                          f"sqrt(2/{scene.dim}) = {cfl_number(scene.dim):.4f} for RK4 with "
+                          f"the standard Laplacian in {scene.dim}-D; here c dt/dx = "
+                          f"{c * dt / dx:.4g})")
+
+
+# =========================================================================== grid
+
+@dataclass
+class CellGrid:
+    """Cell-centred box grid (py-pde's convention), axis 0 = x, 'ij' (C) order."""
+    lower: tuple
+    dx: float
+    shape: tuple
+    periodic: tuple
+
+    @property
+    def dim(self):
+        return len(self.shape)
+
+    @property
+    def size(self):
+        return int(np.prod(self.shape))
+
+    @property
+    def upper(self):
+        return tuple(lo + n * self.dx for lo, n in zip(self.lower, self.shape))
+
+    def axes(self):
+        return [lo + (np.arange(n) + 0.5) * self.dx for lo, n in zip(self.lower, self.shape)]
+
+    def points(self):
+        mesh = np.meshgrid(*self.axes(), indexing="ij")
+        return np.stack([m.ravel() for m in mesh], axis=1)
+
+    def pde_grid(self):
+        from pde import CartesianGrid
+        return CartesianGrid([(lo, hi) for lo, hi in zip(self.lower, self.upper)],
+                             list(self.shape), periodic=list(self.periodic))
+
+    def bc(self):
+        """py-pde boundary conditions: periodic axes, zero normal derivative elsewhere."""
+        return {AXES[a]: ("periodic" if p else {"derivative": 0.0})
+                for a, p in enumerate(self.periodic)}
+
+    def weights(self, pts):
+        """Multilinear interpolation with py-pde's ghost cells: flat indices and weights
+        (P, 2^dim)."""
+        pts = np.atleast_2d(np.asarray(pts, float)).reshape(-1, self.dim)
+        lo_idx, frac = [], []
+        for a in range(self.dim):
+            s = (pts[:, a] - self.lower[a]) / self.dx - 0.5
+            i0 = np.floor(s).astype(np.int64)
+            lo_idx.append(i0)
+            frac.append(s - i0)
+        corners = 2 ** self.dim
+        idx = np.zeros((len(pts), corners, self.dim), np.int64)
+        w = np.ones((len(pts), corners))
+        for c in range(corners):
+            for a in range(self.dim):
+                bit = (c >> a) & 1
+                i = lo_idx[a] + bit
+                n = self.shape[a]
+                idx[:, c, a] = i % n if self.periodic[a] else np.clip(i, 0, n - 1)
+                w[:, c] *= frac[a] if bit else 1.0 - frac[a]
+        flat = np.ravel_multi_index(tuple(idx[..., a] for a in range(self.dim)), self.shape)
+        return flat, w
+
+    def interpolate(self, values, pts):
+        flat, w = self.weights(pts)
+        return np.sum(np.asarray(values).reshape(-1)[flat] * w, axis=1)
+
+    # ------------------------------------------------------------------ velocity
+
+    def _eigen(self):
+        """Eigenvalues of the (2 d + 1)-point Laplacian in the DCT-II / FFT basis."""
+        lam = np.zeros(self.shape)
+        for a, (n, p) in enumerate(zip(self.shape, self.periodic)):
+            m = np.arange(n)
+            arg = np.pi * m / n if p else np.pi * m / (2 * n)
+            e = -4.0 / self.dx ** 2 * np.sin(arg) ** 2
+            lam = lam + e.reshape([-1 if b == a else 1 for b in range(self.dim)])
+        return lam
+
+    def poisson(self, rhs):
+        """Phi with lap_h Phi = rhs - mean(rhs), mean(Phi) = 0 (Neumann / periodic axes)."""
+        from scipy import fft
+        f = np.asarray(rhs, float).reshape(self.shape)
+        for a, p in enumerate(self.periodic):
+            f = fft.fft(f, axis=a) if p else fft.dct(f, type=2, axis=a, norm="ortho")
+        lam = self._eigen()
+        lam.flat[0] = 1.0
+        f = f / lam
+        f.flat[0] = 0.0
+        for a in reversed(range(self.dim)):
+            if self.periodic[a]:
+                f = fft.ifft(f, axis=a)
+            else:
+                f = fft.idct(f, type=2, axis=a, norm="ortho")
+        return np.real(f)
+
+    def gradient(self, phi):
+        """Central differences (N, dim); mirror ghost on Neumann axes, wrap on periodic."""
+        phi = np.asarray(phi, float).reshape(self.shape)
+        out = np.zeros((self.size, self.dim))
+        for a in range(self.dim):
+            pad = [(0, 0)] * self.dim
+            pad[a] = (1, 1)
+            ext = np.pad(phi, pad, mode="wrap" if self.periodic[a] else "symmetric")
+            hi = np.take(ext, np.arange(2, self.shape[a] + 2), axis=a)
+            lo = np.take(ext, np.arange(0, self.shape[a]), axis=a)
+            out[:, a] = ((hi - lo) / (2 * self.dx)).reshape(-1)
+        return out
+
+    def wave_energy(self, u, v, c):
+        """1/2 sum dV (v^2 / c^2 + |grad_h u|^2), face differences: the invariant of the
+        semi-discrete system (RK4 lets it decay slightly) [Pa^2 m^(dim-2)]."""
+        u = np.asarray(u).reshape(self.shape)
+        e = np.sum(np.asarray(v) ** 2) / c ** 2
+        for a in range(self.dim):
+            d = np.diff(u, axis=a)
+            e += np.sum(d ** 2) / self.dx ** 2
+            if self.periodic[a]:
+                wrap = np.take(u, [0], axis=a) - np.take(u, [-1], axis=a)
+                e += np.sum(wrap ** 2) / self.dx ** 2
+        return 0.5 * e * self.dx ** self.dim
+
+
+def make_grid(scene, dx, source=None):
+    source = source or scene.source or "<settings>"
+    periodic = _periodic_axes(scene, source)
+    shape = _cells(scene, float(dx), source)
+    return CellGrid(tuple(float(v) for v in scene.lower), float(dx), shape, periodic)
+
+
+# =========================================================================== initial state
+
+def velocity_divergence(scene, x, dx=None):
+    """div w(0) at points x (N, dim): analytic for the known profiles."""
+    x = np.atleast_2d(np.asarray(x, float))
+    prof, prm = scene.initial.profile, scene.initial.params
+    if prof in ("rest", "gaussian_pressure", "standing_mode"):
+        return np.zeros(len(x))
+    if prof == "gaussian_velocity":
+        center, width = np.asarray(prm["center"]), float(prm["width"])
+        amp = np.asarray(prm["amplitude"])
+        g = np.exp(-np.sum(((x - center) / width) ** 2, axis=1))
+        return -2.0 * g * ((x - center) @ amp) / width ** 2
+    # unknown profile: fourth-order central difference of the profile function
+    h = 1e-3 * (dx if dx else min(scene.length) / 100.0)
+    div = np.zeros(len(x))
+    for a in range(x.shape[1]):
+        def w(s, a=a):
+            y = x.copy()
+            y[:, a] += s
+            return scene.initial.fields(y, scene)[0][:, a]
+        div += (-w(2 * h) + 8 * w(h) - 8 * w(-h) + w(-2 * h)) / (12 * h)
+    return div
+
+
+def initial_state(scene, grid, c):
+    """(p (N,), p_t (N,), w (N, dim)) at t = 0 on the cells."""
+    x = grid.points()
+    w0, p0 = scene.initial.fields(x, scene)
+    rate = -scene.medium.rho0 * c ** 2 * velocity_divergence(scene, x, grid.dx)
+    return p0, rate, w0
+
+
+# =========================================================================== time grid
+
+def time_grid(times, dt_max):
+    """One step h <= dt_max for the whole run; returns (h, total steps, [(t, step, rem)])
+    with t = step h + rem for each output time (rem = 0 on the grid)."""
+    times = sorted(float(t) for t in times)
+    t_end = times[-1]
+    m0 = max(1, math.ceil(t_end / dt_max * (1 - 1e-12)))
+    cand = np.arange(m0, m0 + min(m0 + 16, MAX_SEARCH))        # at most ~2x the steps
+    ratios = np.outer(np.asarray(times) / t_end, cand)          # t_k / h for h = t_end / M
+    hits = np.sum(np.abs(ratios - np.round(ratios)) <= STEP_TOL, axis=0)
+    total = int(cand[np.argmax(hits)])          # most times on the grid, then fewest steps
+    h = t_end / total
+    plan = []
+    for t in times:
+        s = t / h
+        k = int(round(s)) if abs(s - round(s)) <= STEP_TOL else int(math.floor(s))
+        rem = 0.0 if abs(s - round(s)) <= STEP_TOL else t - k * h
+        plan.append((t, min(k, total), rem))
+    return h, total, plan
+
+
+# =========================================================================== driver
+
+@dataclass
+class Solution:
+    grid: CellGrid
+    outputs: list = field(default_factory=list)          # (t, p (N,), p_t (N,))
+    probe_t: list = field(default_factory=list)
+    probe_p: list = field(default_factory=list)
+    diagnostics: list = field(default_factory=list)      # (t, step, wave_energy, max |p|)
+    steps: int = 0
+    dt: float = 0.0
+    wall_time_s: float = 0.0
+    compile_time_s: float = 0.0
+    stepper_reused: bool = False
+    offgrid_outputs: int = 0
+
+    def probes_frame(self, n_probes):
+        p = np.asarray(self.probe_p, float).reshape(len(self.probe_t), n_probes)
+        cols = {"t": np.asarray(self.probe_t, float)}
+        for k in range(n_probes):
+            cols[f"p{k}"] = p[:, k]
+        return pd.DataFrame(cols)
+
+    def diagnostics_frame(self):
+        return pd.DataFrame(self.diagnostics, columns=["t", "step", "wave_energy", "max_abs_p"])
+
+
+class PyPDEUnstableError(UnstableRunError):
+    def __init__(self, message, partial):
+        super().__init__(message)
+        self.partial = partial
+
+
+def _solver(eq, stepper, backend):
+    from pde.solvers import AdamsBashforthSolver, EulerSolver, RungeKuttaSolver
+    if stepper == "runge-kutta":
+        return RungeKuttaSolver(eq, backend=backend, adaptive=False)
+    if stepper == "euler":
+        return EulerSolver(eq, backend=backend, adaptive=False)
+    if stepper == "adams-bashforth":
+        return AdamsBashforthSolver(eq, backend=backend)
+    raise ValueError(f"unknown stepper {stepper!r}")
+
+
+def solve(grid, c, p0, rate0, times, dt_max, probes=(), stepper="runge-kutta",
+          backend="numba", probe_interval=1, guard_interval=100, on_output=None,
+          progress=False):
+    """Advance (p, p_t) from t = 0 through every time in `times` (the last one ends it).
+
+    No stability check here (see `check`); a guard stops a diverging run with
+    PyPDEUnstableError carrying the partial Solution. on_output(t, p, p_t) at each time.
+    """
+    from pde import FieldCollection, ScalarField, WavePDE
+
+    pg = grid.pde_grid()
+    eq = WavePDE(speed=c, bc=grid.bc())
+    state = FieldCollection([ScalarField(pg, np.asarray(p0, float).reshape(grid.shape)),
+                             ScalarField(pg, np.asarray(rate0, float).reshape(grid.shape))],
+                            labels=["u", "v"])
+    h, total, plan = time_grid(times, dt_max)
+    sol = Solution(grid, dt=h)
+
+    # ---- build (compile) the stepper once, and take one step on a scratch copy
+    key = (grid.shape, grid.periodic, grid.lower, grid.dx, float(h), float(c), stepper, backend)
+    t_c = time.perf_counter()
+    step_fn = _STEPPER_CACHE.pop(key, None)
+    sol.stepper_reused = step_fn is not None
+    if step_fn is None:
+        step_fn = _solver(eq, stepper, backend).make_stepper(state, dt=h)
+        scratch = state.copy()
+        step_fn(scratch, 0.0, h)
+        del scratch
+    _STEPPER_CACHE[key] = step_fn                    # most recently used last
+    while len(_STEPPER_CACHE) > STEPPER_CACHE_SIZE:
+        _STEPPER_CACHE.pop(next(iter(_STEPPER_CACHE)))
+    sol.compile_time_s = time.perf_counter() - t_c
+
+    remainder_steppers = {}
+
+    def offgrid(rem, t_grid):
+        """State advanced by one RK4 step of length rem (numpy backend: no compilation)."""
+        key = float(rem)
+        if key not in remainder_steppers:
+            remainder_steppers[key] = _solver(eq, stepper, "numpy").make_stepper(state, dt=rem)
+        tmp = state.copy()
+        remainder_steppers[key](tmp, t_grid, t_grid + rem)
+        return tmp.data[0].reshape(-1).copy(), tmp.data[1].reshape(-1).copy()
+
+    pflat, pw = grid.weights(probes) if len(probes) else (np.zeros((0, 1), np.int64),
+                                                           np.zeros((0, 1)))
+    u_view = state.data[0]
+
+    def record_probes(t):
+        sol.probe_t.append(t)
+        sol.probe_p.append(np.sum(u_view.reshape(-1)[pflat] * pw, axis=1))
+
+    e0 = grid.wave_energy(state.data[0], state.data[1], c)
+    sol.diagnostics.append((0.0, 0, e0, float(np.max(np.abs(state.data[0])))))
+    record_probes(0.0)
+    io_s = 0.0
+
+    def emit(t, p, pt):
+        nonlocal io_s
+        sol.outputs.append((t, p, pt))
+        if on_output is not None:
+            t_cb = time.perf_counter()
+            on_output(t, p, pt)
+            io_s += time.perf_counter() - t_cb
+
+    def outputs_at(step, t_grid):
+        for t, k, rem in plan:
+            if k != step:
+                continue
+            if rem > 0.0:
+                sol.offgrid_outputs += 1
+                emit(t, *offgrid(rem, t_grid))
+            else:
+                emit(t, state.data[0].reshape(-1).copy(), state.data[1].reshape(-1).copy())
+
+    bar = _progress_bar(total) if progress else None
+    start = time.perf_counter()
+    outputs_at(0, 0.0)
+    out_steps = sorted({k for _, k, _ in plan if k > 0})
+    step = 0
+
+    def close():
+        sol.steps = step
+        sol.wall_time_s = time.perf_counter() - start - io_s
+        if bar is not None:
+            bar.close()
+
+    while step < total:
+        nxt = min([total, (step // guard_interval + 1) * guard_interval]
+                  + [k for k in out_steps if k > step][:1]
+                  + ([(step // probe_interval + 1) * probe_interval] if len(probes) else []))
+        step_fn(state, step * h, nxt * h)
+        if bar is not None:
+            bar.update(nxt - step)
+        step = nxt
+        t_now = _time_of(step, h, plan)
+        if len(probes) and (step % probe_interval == 0 or step == total):
+            record_probes(t_now)
+        if step % guard_interval == 0 or step == total:
+            u, v = state.data[0], state.data[1]
+            e = grid.wave_energy(u, v, c)
+            amax = float(np.max(np.abs(u)))
+            sol.diagnostics.append((t_now, step, e, amax))
+            if not np.isfinite(e) or e > GROWTH_LIMIT * max(e0, 1e-300):
+                close()
+                raise PyPDEUnstableError(_unstable_message(step, t_now, e, e0, grid, c, h,
+                                                           stepper), sol)
+        outputs_at(step, step * h)
+    close()
+    return sol
+
+
+def _time_of(step, h, plan):
+    """The time of a grid step; the output times themselves where they fall on it."""
+    for t, k, rem in plan:
+        if k == step and rem == 0.0:
+            return t
+    return step * h
+
+
+def _progress_bar(total):
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc="pypde", unit="step")
+
+
+def _unstable_message(step, t, e, e0, grid, c, h, stepper):
+    lam, lim = c * h / grid.dx, cfl_number(grid.dim, stepper)
+    what = ("non-finite values" if not np.isfinite(e) else
+            f"wave energy {e:.4g} exceeds {GROWTH_LIMIT:g} x its initial value {e0:.4g}")
+    cause = (f"the time step is above the stability limit (c dt/dx = {lam:.4g} > {lim:.4g}): "
+             "reduce pypde.dt" if lam > lim else
+             f"c dt/dx = {lam:.4g} is within the stability limit {lim:.4g}")
+    return f"py-pde run unstable at step {step}, t = {t:.6g} s: {what}. Likely cause: {cause}"
+
+
+# =========================================================================== method entry
+
+def run(scene, settings, out_dir=None, progress=False):
+    """Run a scene; snapshots stream to out_dir (RunWriter), probes every probe_interval
+    steps (default every step)."""
+    check(scene, settings)
+    c, dx, dt = _speed(scene, settings), float(settings["dx"]), _time_step(scene, settings)
+    stepper = settings.get("stepper", "runge-kutta")
+    backend = settings.get("backend", "numba")
+    grid = make_grid(scene, dx)
+    p0, rate0, w0 = initial_state(scene, grid, c)
+    x = grid.points()
+    rho0 = scene.medium.rho0
+    writer = RunWriter(out_dir)
+    snaps = set(scene.snapshots)
+    times = sorted(snaps | {scene.t_end})
+    result = Result(method="pypde", scene=scene.name, settings=dict(settings),
+                    meta={"c": c, "stepper": stepper, "backend": backend,
+                          "cfl_limit": cfl_number(scene.dim, stepper),
+                          "grid": list(grid.shape), "points": "cell centres",
+                          "velocity": "reconstructed: w = w0 - grad(Phi) / rho0, lap Phi = "
+                                      "(p_t - p_t(0)) / c^2 (DCT/FFT Poisson, central "
+                                      "differences)"})
+
+    def on_output(t, p, pt):
+        if t not in snaps:
+            return
+        phi = grid.poisson((pt - rate0) / c ** 2)
+        v = w0 - grid.gradient(phi) / rho0
+        extra = {"p_t": pt}
+        for k, line in enumerate(scene.lines):
+            pts = line.points()
+            extra[f"line{k}_x"] = pts
+            extra[f"line{k}_p"] = grid.interpolate(p, pts)
+        snap = Snapshot(t, x, p, v, extra)
+        result.snapshots.append(snap)
+        writer.snapshot(snap)
+
+    try:
+        sol = solve(grid, c, p0, rate0, times, dt, scene.probes, stepper, backend,
+                    settings.get("probe_interval", 1), settings.get("guard_interval", 100),
+                    on_output, progress)
+    except PyPDEUnstableError as err:
+        _fill_result(result, err.partial, len(scene.probes), c)
+        writer.finish(result, status="unstable", message=str(err))
+        raise
+    _fill_result(result, sol, len(scene.probes), c)
+    writer.finish(result)
+    return result
+
+
+def _fill_result(result, sol, n_probes, c):
+    result.probes = sol.probes_frame(n_probes)
+    result.diagnostics = sol.diagnostics_frame()
+    result.meta.update({"dt": sol.dt, "cfl": c * sol.dt / sol.grid.dx,
+                        "offgrid_snapshots": sol.offgrid_outputs,
+                        "stepper_reused": sol.stepper_reused})
+    result.cost = {"wall_time_s": sol.wall_time_s, "compile_time_s": sol.compile_time_s,
+                   "steps": sol.steps, "dof": sol.grid.size, "cells": sol.grid.size,
+                   "cell_updates_per_s": (sol.grid.size * sol.steps / sol.wall_time_s
+                                          if sol.wall_time_s > 0 else None)}
