@@ -58,8 +58,8 @@ def _system(scene, settings, seed=0):
 def time_rhs(dim, n, repeats=None):
     side = max(4, int(round(n ** (1.0 / dim))))
     scene, st = _box(dim, side), _settings()
-    compile_s = warmup(scene, st)
     sysm = _system(scene, st)
+    compile_s = warmup(scene, st, sysm.parts.n)
     P = sysm.parts
     sysm.evaluate(P.x, P.v, P.rho, P.u, 0.0)          # first call: buffers, page faults
     sysm.pairs = 0
@@ -110,7 +110,7 @@ def effects_table(dim=2, n=40_000, repeats=20):
     rows = []
     for label, kw, walls, piston in EFFECTS:
         scene, st = _box(dim, side, walls, piston), _settings(**kw)
-        warmup(scene, st)
+        warmup(scene, st, side**dim)
         t, sysm = _step_time(scene, st, repeats)
         rows.append({"configuration": label, "terms": "+".join(sysm.terms.names()),
                      "particles": sysm.parts.n, "step_time_ms": 1e3 * t})
@@ -119,9 +119,47 @@ def effects_table(dim=2, n=40_000, repeats=20):
     return df
 
 
+def _grid_box(n, steps, dt):
+    L = 0.2
+    d = {"scene": {"name": f"grid-bench-{n}", "dim": 2},
+         "domain": {"lower": [0.0, 0.0], "upper": [L, L]},
+         "medium": {"gamma": 1.4, "rho0": 1.0, "u0": 253300.0},
+         "initial": {"profile": "gaussian_pressure", "amplitude": 10.0,
+                     "center": [0.5 * L, 0.5 * L], "width": 0.02},
+         "walls": {f"{a}_{e}": "rigid" for a in "xy" for e in ("lower", "upper")},
+         "time": {"end": steps * dt}, "record": {"snapshots": [steps * dt]}}
+    return scene_from_dict(d, "<bench>"), L / n
+
+
+def grid_methods_table(sizes=(128, 256), steps=200):
+    """Steps per second and cell updates per second of the grid methods at equal grid size
+    (2-D rigid box, n x n cells or nodes, the same dt for all: 0.25 dx / c)."""
+    from . import methods
+    rows = []
+    for n in sizes:
+        for name in ("fdtd", "kwave", "pypde"):
+            c = 376.627
+            dt = 0.25 * (0.2 / n) / c
+            scene, dx = _grid_box(n, steps, dt)
+            st = resolve(name, [("<bench>", {"dx": dx, "dt": dt})])
+            mod = methods.get(name)
+            mod.check(scene, st)
+            res = mod.run(scene, st)
+            cost = res.cost
+            rate = cost["steps"] / cost["wall_time_s"]
+            rows.append({"method": name, "grid": f"{n}x{n}", "dof": cost["dof"],
+                         "steps": cost["steps"], "wall_time_s": cost["wall_time_s"],
+                         "compile_time_s": cost["compile_time_s"], "steps_per_s": rate,
+                         "cell_updates_per_s": rate * cost["dof"]})
+            print(f"  {name:6s} {n}x{n}: {rate:9.1f} steps/s, "
+                  f"{rate * cost['dof'] / 1e6:8.2f} M cell updates/s", flush=True)
+    return pd.DataFrame(rows)
+
+
 def main(args):
     from .report import markdown_table
-    dims = getattr(args, "dims", None) or [1, 2, 3]
+    dims = getattr(args, "dims", None)
+    dims = [1, 2, 3] if dims is None else dims
     nmax = getattr(args, "max_particles", None) or 1_000_000
     rows = []
     for dim in dims:
@@ -134,12 +172,18 @@ def main(args):
                       f"{row['particle_steps_per_s'] / 1e6:7.2f} M particle-steps/s, "
                       f"{row['pairs_per_s'] / 1e6:8.1f} M pairs/s", flush=True)
     df = pd.DataFrame(rows)
-    text = ["## SPH right-hand-side throughput (h = 1.2 s, periodic lattice)", "",
-            markdown_table(df), ""]
+    text = []
+    if not df.empty:
+        text += ["## SPH right-hand-side throughput (h = 1.2 s, periodic lattice)", "",
+                 markdown_table(df), ""]
     if getattr(args, "effects", False):
         eff = effects_table()
         text += ["## Cost per step with each effect on (2-D, 40,000 particles)", "",
                  markdown_table(eff), ""]
+    if getattr(args, "grids", False):
+        grid = grid_methods_table()
+        text += ["## Grid methods at equal grid size (2-D rigid box, dt = 0.25 dx / c)", "",
+                 markdown_table(grid), ""]
     out = "\n".join(text)
     print(out)
     if getattr(args, "out", None):

@@ -232,9 +232,12 @@ def build_parser():
 
     b = sub.add_parser("bench", help="cost benchmark (sphbench.bench)",
                        description="Measure cost against problem size.")
-    b.add_argument("--dims", nargs="+", type=int, default=[1, 2, 3], choices=(1, 2, 3))
+    b.add_argument("--dims", nargs="*", type=int, default=[1, 2, 3], choices=(1, 2, 3),
+                   help="SPH lattice dimensions (none: skip the SPH throughput table)")
     b.add_argument("--max-particles", type=int, default=1_000_000)
     b.add_argument("--effects", action="store_true", help="also time each physical effect")
+    b.add_argument("--grids", action="store_true",
+                   help="also time FDTD, k-Wave and py-pde at equal grid size")
     b.add_argument("--out", metavar="FILE", help="output file")
     b.set_defaults(func=cmd_bench)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
+from scipy.sparse.linalg import spsolve
 from scipy.spatial import cKDTree
 
 from .kernels import W, support
@@ -34,7 +35,10 @@ def _grid(x, p, points):
     grid[idx] = p
     method = "cubic" if min(shape) >= 4 else "linear"
     clamped = np.stack([np.clip(points[:, d], a[0], a[-1]) for d, a in enumerate(axes)], axis=1)
-    return RegularGridInterpolator(axes, grid, method=method)(clamped)
+    # a direct sparse solve for the spline coefficients: the default iterative solver stops
+    # at ~1e-6 relative, far above the errors being measured
+    kw = {"solver": spsolve} if method == "cubic" else {}
+    return RegularGridInterpolator(axes, grid, method=method, **kw)(clamped)
 
 
 def _shepard(result, snap, points, scene):

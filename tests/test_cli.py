@@ -1,7 +1,6 @@
 """The sphbench program: run, study, bench, settings; help and exit codes."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys

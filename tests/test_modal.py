@@ -183,6 +183,29 @@ def test_paper_pulse_is_the_free_field_solution_until_the_front_reaches_a_wall()
                                atol=1e-13 * np.abs(p).max())
 
 
+def test_paper_pulse_at_every_snapshot_is_the_sum_of_its_free_field_images():
+    """Rigid walls mirror the pulse: images at (+-x0 + 2 m L, +-y0 + 2 n L), the velocity's
+    normal component flipped at each mirror; each image is a Hankel free-field solution."""
+    sc = paper_pulse()
+    sol = exact.modal_solution(sc)
+    L, x0, w, a = 0.1875, 0.09375, 0.013, np.array([0.2, 0.2])
+    x = np.concatenate([flat(cell_grid(sol, 40)), np.random.default_rng(9).uniform(0, L, (800, 2))])
+    for t in PAPER_SNAPS:
+        reach = PAPER_C * t + 10 * w
+        ref = np.zeros(len(x))
+        for m in range(-2, 3):
+            for n in range(-2, 3):
+                for sx in (1, -1):
+                    for sy in (1, -1):
+                        d = x - np.array([sx * x0 + 2 * m * L, sy * x0 + 2 * n * L])
+                        r = np.hypot(d[:, 0], d[:, 1])
+                        near = r < reach
+                        if near.any():
+                            ref[near] += (d[near] @ (a * [sx, sy])) / r[near] * hankel(
+                                "p_of_v", r[near], t, PAPER_C, w, None, sc.medium.rho0)
+        assert np.abs(sol.pressure(x, t) - ref).max() < 1e-10 * np.abs(ref).max()
+
+
 def test_2d_reflections_and_periodic_axis_are_sums_of_free_field_images():
     """x periodic, y rigid: p = sum over images (x + m Lx, +-y0 + 2 n Ly) of the free field."""
     Lx, Ly, x0, y0, w = 1.0, 0.8, 0.55, 0.3, 0.05

@@ -1,12 +1,16 @@
-"""Regression: the reduced smoothing-length study keeps its errors within stored bounds.
+"""Regression: the reduced studies keep their errors within stored bounds.
 
-The bounds live in references/smoothing-length-reduced.toml: for every case the measured
+The bounds live in references/<study>.toml: for every case the measured
 values at the time they were stored, and the allowed deviation (absolute, in the metric's own
 units: a relative error of 0.003 is 0.3 percentage points). A change in the physics, the kernels,
 the walls or the integrator moves these numbers and fails the test. To store new values on
 purpose (after a change that is meant to alter results):
 
     SPHBENCH_UPDATE_REFERENCES=1 python -m pytest tests/test_regression.py
+
+Studies: smoothing-length-reduced (§3.2, 1-D piston, 17 cases) and pulse-2d-reduced (§3.1,
+2-D pulse at 47 x 47: SPH with fixed layers, full and background-subtracted pressure, SPH with
+mirror walls, FDTD, exact).
 
 Independent of the stored numbers, the full-pressure Eq. 18 errors must follow the linear
 dispersion relation of the lattice (sphbench.dispersion) where it is large.
@@ -21,18 +25,33 @@ import pytest
 from sphbench.study import run_study
 
 ROOT = Path(__file__).resolve().parents[1]
-STUDY = ROOT / "studies" / "smoothing-length-reduced.toml"
-BOUNDS = ROOT / "references" / "smoothing-length-reduced.toml"
-METRICS = {"wave_speed_rel_error": 0.003, "p_high_rel_error": 0.003,
-           "front_speed_rel_error": 0.003, "l2_rel_error": 0.005, "linf_rel_error": 0.02}
+PULSE_TIMES = ("0.053ms", "0.100ms", "0.200ms", "0.400ms")
+STUDIES = {
+    "smoothing-length-reduced": {"wave_speed_rel_error": 0.003, "p_high_rel_error": 0.003,
+                                 "front_speed_rel_error": 0.003, "l2_rel_error": 0.005,
+                                 "linf_rel_error": 0.02},
+    "pulse-2d-reduced": {"wave_speed_rel_error": 0.002,
+                         **{f"rel_l2@{t}": 0.01 for t in PULSE_TIMES},
+                         **{f"rel_linf@{t}": 0.02 for t in PULSE_TIMES}},
+}
+
+
+def _run(tmp_path_factory, name):
+    tmp = tmp_path_factory.mktemp(name)
+    t = run_study(ROOT / "studies" / f"{name}.toml", reports_dir=tmp / "reports",
+                  cache_dir=tmp / "cache", progress=False)
+    assert (t.status == "ok").all(), t[t.status != "ok"][["series", "message"]]
+    return t
 
 
 @pytest.fixture(scope="module")
 def table(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("regression")
-    t = run_study(STUDY, reports_dir=tmp / "reports", cache_dir=tmp / "cache", progress=False)
-    assert (t.status == "ok").all(), t[t.status != "ok"][["series", "message"]]
-    return t
+    return _run(tmp_path_factory, "smoothing-length-reduced")
+
+
+@pytest.fixture(scope="module")
+def pulse_table(tmp_path_factory):
+    return _run(tmp_path_factory, "pulse-2d-reduced")
 
 
 def _case_id(row):
@@ -41,33 +60,53 @@ def _case_id(row):
         else f"{row['series']} h={h:.4g}"
 
 
-def _write_bounds(table):
-    lines = ["# Regression bounds for studies/smoothing-length-reduced.toml, written by",
+def _write_bounds(table, name):
+    lines = [f"# Regression bounds for studies/{name}.toml, written by",
              "# SPHBENCH_UPDATE_REFERENCES=1 python -m pytest tests/test_regression.py",
              "# value = measured when stored; tol = allowed absolute deviation.", ""]
     for _, row in table.iterrows():
         lines.append("[[case]]")
         lines.append(f'id = "{_case_id(row)}"')
-        for m, tol in METRICS.items():
-            lines.append(f"{m} = {{ value = {row[m]:.6e}, tol = {tol} }}")
+        for m, tol in STUDIES[name].items():
+            lines.append(f"\"{m}\" = {{ value = {row[m]:.6e}, tol = {tol} }}")
         lines.append("")
-    BOUNDS.write_text("\n".join(lines))
+    (ROOT / "references" / f"{name}.toml").write_text("\n".join(lines))
 
 
-def test_errors_within_stored_bounds(table):
+def _check_bounds(table, name):
     if os.environ.get("SPHBENCH_UPDATE_REFERENCES"):
-        _write_bounds(table)
-    stored = {c["id"]: c for c in tomllib.loads(BOUNDS.read_text())["case"]}
+        _write_bounds(table, name)
+    bounds = ROOT / "references" / f"{name}.toml"
+    stored = {c["id"]: c for c in tomllib.loads(bounds.read_text())["case"]}
     seen = set()
     for _, row in table.iterrows():
         cid = _case_id(row)
         seen.add(cid)
         assert cid in stored, f"case {cid} has no stored bounds"
-        for m in METRICS:
+        for m in STUDIES[name]:
             ref = stored[cid][m]
             assert abs(row[m] - ref["value"]) <= ref["tol"], (
                 f"{cid}: {m} = {row[m]:.5g}, stored {ref['value']:.5g} +- {ref['tol']}")
     assert seen == set(stored)
+
+
+def test_smoothing_length_errors_within_stored_bounds(table):
+    _check_bounds(table, "smoothing-length-reduced")
+
+
+def test_pulse_errors_within_stored_bounds(pulse_table):
+    _check_bounds(pulse_table, "pulse-2d-reduced")
+
+
+def test_pulse_exact_is_exact_and_fdtd_converges_towards_it(pulse_table):
+    ex = pulse_table[pulse_table.series == "exact"].iloc[0]
+    assert all(ex[f"rel_l2@{t}"] < 1e-12 for t in PULSE_TIMES)
+    assert abs(ex.wave_speed_rel_error) < 1e-4
+    # MacCormack at 47 cells: its lagging phase (wave speed -3 %) makes the error grow in time
+    fd = pulse_table[pulse_table.series == "fdtd@47"].iloc[0]
+    errs = [fd[f"rel_l2@{t}"] for t in PULSE_TIMES]
+    assert errs == sorted(errs) and errs[0] < 0.1
+    assert -0.04 < fd.wave_speed_rel_error < -0.02
 
 
 def test_full_pressure_follows_lattice_dispersion(table):

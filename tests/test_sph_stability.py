@@ -22,7 +22,7 @@ PROFILE = {"profile": "gaussian_velocity", "amplitude": [AMP, -2 * AMP / 3],
 
 def test_full_pressure_square_lattice_is_unstable_and_guard_stops_it(tmp_path):
     scene = box_scene(2, "periodic", profile=PROFILE, steps=1000)
-    scene = scene.__class__(**{**scene.__dict__, "snapshots": (1e-4, 5e-4)})
+    scene = scene.__class__(**{**scene.__dict__, "snapshots": (2e-5, 5e-4)})
     with pytest.raises(UnstableRunError) as err:
         solver.run(scene, sph_settings(h=1.5e-3, guard_interval=10), out_dir=tmp_path)
     msg = str(err.value)
@@ -30,7 +30,7 @@ def test_full_pressure_square_lattice_is_unstable_and_guard_stops_it(tmp_path):
     meta = json.loads((tmp_path / "meta.json").read_text())
     assert meta["status"] == "unstable"
     # the snapshot finished before the failure is kept and readable
-    assert len(meta["snapshots"]) == 1 and meta["snapshots"][0]["t"] == pytest.approx(1e-4)
+    assert len(meta["snapshots"]) == 1 and meta["snapshots"][0]["t"] == pytest.approx(2e-5)
     with np.load(tmp_path / meta["snapshots"][0]["file"]) as z:
         assert np.all(np.isfinite(z["p"]))
 

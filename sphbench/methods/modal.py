@@ -50,8 +50,8 @@ then far below the tolerance). A Gaussian's coefficients fall like exp(-k^2 w^2 
 stops at k w ~ 11 (the paper's 2-D pulse: 52 cosine modes per axis); data that are not smooth
 (or, for a velocity, not tangential) at a rigid wall, or not periodic across a periodic seam
 (the scene's Gaussian is not wrapped), only converge algebraically, in which case the cap
-`max_modes` is hit, `converged` is False and a RuntimeWarning says so. `convergence(...)` is the independent
-check: it doubles the counts and reports the relative change of the sampled fields.
+`max_modes` is hit, `converged` is False and a RuntimeWarning says so. `convergence(...)` is
+the independent check: it doubles the counts and reports the relative change of the fields.
 
 Evaluation: on a tensor grid (any per-axis coordinates, e.g. the cell-centred sampling grid)
 by one small matrix product per axis (the same cost as an inverse DCT at these mode counts,

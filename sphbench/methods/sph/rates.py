@@ -72,21 +72,23 @@ def _helpers(par):
 
 
 def pair_rates(rhs, x, v, rho, p, m, n_active, *, h, kappa, sig, p0, gamma, alpha, beta, eta2,
-               terms):
+               terms, parallel=None):
     """Rates of the first `n_active` particles; the rest (ghosts) only act as neighbours.
 
     Returns drho (n,), acc (n, dim), du (n,) in the input order, and the number of
     (directed) neighbour pairs evaluated.
     """
     total, dim = x.shape
-    gather, scatter = _helpers(total >= PARALLEL_MIN)
-    order, cell_start, ncell = cell_sort(x, kappa * h / CELL_DIV, total >= PARALLEL_MIN)
+    par = total >= PARALLEL_MIN if parallel is None else bool(parallel)
+    gather, scatter = _helpers(par)
+    order, cell_start, ncell = cell_sort(x, kappa * h / CELL_DIV, par)
     cols = record_columns(dim, terms.artificial_viscosity, terms.background_pressure)
     xs, rec = _work("xs", (total, dim)), _work("rec", (total, cols[-1]))
     active = _work("active", (total,), np.bool_)
     gather(order, n_active, x, v, rho, p, m, float(p0), float(gamma), cols, xs, rec, active)
     out = _work("out", (total, dim + 2))
     npairs = _work("npairs", (total,), np.int64)
-    rhs(xs, rec, active, cell_start, ncell, h, kappa, sig, alpha, beta, eta2, out, npairs)
+    kernel = rhs if parallel is None else (rhs.parallel if par else rhs.serial)
+    kernel(xs, rec, active, cell_start, ncell, h, kappa, sig, alpha, beta, eta2, out, npairs)
     drho, acc, du = scatter(order, n_active, out)
     return drho, acc, du, int(npairs.sum())

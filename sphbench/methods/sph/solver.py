@@ -17,10 +17,9 @@ import pandas as pd
 from ...errors import ConfigError, UnstableRunError
 from ...kernels import kernel_id, sigma, support
 from ...result import Result, RunWriter, Snapshot
-from .neighbours import cell_coords, counting_sort, grid_for
-from .rates import pair_rates
 from .particles import FIXED, FLUID, build_particles, lattice_counts
-from .rhs import make_rhs, shepard_sample
+from .rates import pair_rates
+from .rhs import PARALLEL_MIN, make_rhs, shepard_sample
 from .terms import select_terms
 from .walls import make_ghosts
 
@@ -198,24 +197,29 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
     return None
 
 
-def warmup(scene, settings):
-    """Compile (or load from cache) every kernel this configuration uses, on a tiny copy."""
+def warmup(scene, settings, n_particles=0):
+    """Compile (or load from numba's cache) every kernel a run of this configuration uses, by
+    one evaluation of a tiny particle set through the same path (ghosts, cell sort, gather,
+    pair sums, scatter, sampling); the threaded variants too when the run is large enough to
+    use them. Returns the seconds it took, which runs report as compile_time_s."""
     t0 = time.perf_counter()
     terms = select_terms(scene, settings)
     dim = scene.dim
-    rhs = make_rhs(dim, kernel_id(settings["kernel"]), terms.artificial_viscosity,
-                   terms.background_pressure)
-    n = 4
-    x = np.random.default_rng(0).random((n, dim))
-    origin, inv, ncell = grid_for(x, 1.0)
-    cc = cell_coords(x, origin, inv, ncell)
-    order, cs = counting_sort(cc, ncell)
-    z = np.zeros(n)
-    for variant in (rhs.serial, rhs.parallel):
-        variant(x, np.ones((n, dim + 5)), np.ones(n, dtype=np.bool_), cs, ncell,
-                1.0, 2.0, 1.0, 0.0, 0.0, 0.01, np.zeros((n, dim + 2)),
-                np.zeros(n, dtype=np.int64))
-    shepard_sample(x[:1].copy(), x, z + 1, z + 1, z, 1.0, 2.0, 1.0, 0)
+    kern = settings["kernel"]
+    rhs = make_rhs(dim, kernel_id(kern), terms.artificial_viscosity, terms.background_pressure)
+    lo, L = np.asarray(scene.lower), np.asarray(scene.length)
+    x = lo + L * np.random.default_rng(0).random((8, dim))
+    v = np.zeros_like(x)
+    h = 0.1 * float(L.min())
+    gx, gv, gsrc = make_ghosts(x, v, scene, terms, support(kern) * h, 0.0)
+    X, V = np.concatenate([x, gx]), np.concatenate([v, gv])
+    ones = np.ones(len(X))
+    for par in (False, True) if n_particles >= PARALLEL_MIN else (False,):
+        pair_rates(rhs, X, V, ones, ones * scene.medium.p0, ones * 1e-3, len(x),
+                   h=h, kappa=support(kern), sig=sigma(kern, dim), p0=scene.medium.p0,
+                   gamma=scene.medium.gamma, alpha=settings["alpha"], beta=settings["beta"],
+                   eta2=settings["eta2"], terms=terms, parallel=par)
+    shepard_sample(x[:1].copy(), X, ones, ones, ones, h, support(kern), 1.0, kernel_id(kern))
     return time.perf_counter() - t0
 
 
@@ -236,10 +240,10 @@ def run(scene, settings, out_dir=None, progress=False):
     settings = dict(settings)
     dt = settings["dt"] if settings["dt"] is not None else 0.5 * stability_limit(scene, settings)
     settings["dt_used"] = dt
-    compile_time = warmup(scene, settings)
+    sysm = _System(scene, settings)
+    compile_time = warmup(scene, settings, sysm.parts.n)
     writer = RunWriter(out_dir)
     t_wall = time.perf_counter()
-    sysm = _System(scene, settings)
     P = sysm.parts
     x, v, rho, u = P.x.copy(), P.v.copy(), P.rho.copy(), P.u.copy()
     t = 0.0
@@ -270,7 +274,8 @@ def run(scene, settings, out_dir=None, progress=False):
     ke_scale = max(diag_rows[0]["kinetic_energy"] + potential,
                    0.5 * P.m.sum() * max([abs(p.v0) for p in scene.pistons] + [0.0]) ** 2,
                    1e-300)
-    ke_limit = 1e6 * ke_scale
+    # a linear run never holds more than a few times the energy put in; 100x is a blow-up
+    ke_limit = 100.0 * ke_scale
     interval = settings["guard_interval"]
     steps = 0
     schedule = _schedule(scene, dt)

@@ -1,0 +1,290 @@
+"""Paper §3.1: the 2-D Gaussian pulse through every method, against the exact mode series.
+
+Common ground: every method's gauge pressure is sampled on the same points, the cell centres
+of the paper's 94 x 94 fluid lattice (spacing 1.875 mm) — SPH by Shepard-normalised kernel
+interpolation over its particles (fluid and fixed), grid methods by cubic interpolation on
+their own grid (`sphbench.sampling`) — and compared there with the exact cosine-mode series
+(`sphbench.methods.modal`), at every snapshot. The effective wave speed of a method is the
+speed c' for which the exact solution best matches (least squares) the method's field at the
+last snapshot: what the paper did by hand when it ran its FDTD at 388 m/s.
+
+Series labels are `family@resolution` (e.g. `sph@94`): one family is one method with one set
+of settings, refined over the resolutions.
+"""
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from scipy.optimize import minimize_scalar  # noqa: E402
+
+from .. import metrics  # noqa: E402
+from ..methods import exact  # noqa: E402
+from ..report import markdown_table, save_figure, write_table, write_text  # noqa: E402
+from ..sampling import sample_pressure  # noqa: E402
+from .smoothing_length import paper_claims  # noqa: E402
+
+COMMON_N = 94                 # the paper's fluid lattice: 94 x 94 cell centres
+TARGETS = (0.10, 0.03, 0.01)  # relative L2 errors whose cost the report gives
+PAPER_SPEED_ERROR = 0.0292    # §3.1: SPH 2.92 % faster than 377 m/s (a claim, not a target)
+
+
+def family(series):
+    return series.split("@")[0]
+
+
+def common_grid(scene):
+    axes = [lo + (np.arange(COMMON_N) + 0.5) * L / COMMON_N
+            for lo, L in zip(scene.lower, scene.length)]
+    g = np.meshgrid(*axes, indexing="ij")
+    return axes, np.stack([a.ravel() for a in g], axis=1)
+
+
+def _tag(t):
+    return f"{t * 1e3:.3f}ms"
+
+
+def _resolution(case):
+    st = case.settings
+    return st.get("spacing") or st.get("dx")
+
+
+def _fit_speed(scene, pts, p_num, t):
+    """c' minimising || p_num - p_exact(c') ||_2 over 0.9 c .. 1.1 c."""
+    c = scene.medium.c
+
+    def cost(cp):
+        return float(np.sum((p_num - exact.pressure(scene, pts, t, c=cp)) ** 2))
+    res = minimize_scalar(cost, bounds=(0.9 * c, 1.1 * c), method="bounded",
+                          options={"xatol": 1e-5 * c})
+    return float(res.x)
+
+
+def _arrival(times, p, level):
+    """First time |p| reaches `level` (linear interpolation), nan if never."""
+    above = np.flatnonzero(np.abs(p) >= level)
+    if above.size == 0 or above[0] == 0:
+        return math.nan
+    k = above[0]
+    a, b = abs(p[k - 1]), abs(p[k])
+    return float(times[k - 1] + (level - a) / (b - a) * (times[k] - times[k - 1]))
+
+
+def case_metrics(case, result, study):
+    scene = case.scene
+    _, pts = common_grid(scene)
+    out = {"family": family(case.series), "resolution_m": _resolution(case),
+           "h_over_s": (case.settings["h"] / case.settings["spacing"]
+                        if case.method == "sph" else math.nan)}
+    for t in scene.snapshots:
+        snap = result.snapshot_at(t)
+        p_num = sample_pressure(result, snap, pts, scene)
+        p_ex = exact.pressure(scene, pts, t)
+        out[f"rel_l2@{_tag(t)}"] = metrics.rel_l2(p_num, p_ex)
+        out[f"rel_linf@{_tag(t)}"] = metrics.rel_linf(p_num, p_ex)
+    t_last = scene.snapshots[-1]
+    p_last = sample_pressure(result, result.snapshot_at(t_last), pts, scene)
+    c_eff = _fit_speed(scene, pts, p_last, t_last)
+    out["wave_speed_m_s"] = c_eff
+    out["wave_speed_rel_error"] = c_eff / scene.medium.c - 1.0
+    # front arrival at each probe: first time |p| reaches half the exact peak there
+    if result.probes is not None and len(scene.probes):
+        times = result.probes["t"].to_numpy()
+        t_ex = np.linspace(0.0, scene.t_end, 2001)
+        for k, pt in enumerate(scene.probes):
+            p_ex = exact.pressure_history(scene, pt, t_ex)
+            level = 0.5 * np.max(np.abs(p_ex))
+            ta, te = _arrival(times, result.probes[f"p{k}"].to_numpy(), level), \
+                _arrival(t_ex, p_ex, level)
+            out[f"arrival_error_us@probe{k}"] = (ta - te) * 1e6
+    return out
+
+
+# ---------------------------------------------------------------- tables
+def long_table(table, scene):
+    """One row per case and snapshot time: the issue's table."""
+    rows = []
+    ok = table[table.status == "ok"]
+    for _, r in ok.iterrows():
+        for t in scene.snapshots:
+            rows.append({"family": r.family, "series": r.series, "method": r.method,
+                         "resolution_m": r.resolution_m, "h_over_s": r.h_over_s,
+                         "t_ms": t * 1e3, "rel_l2": r[f"rel_l2@{_tag(t)}"],
+                         "rel_linf": r[f"rel_linf@{_tag(t)}"],
+                         "wave_speed_rel_error": r.wave_speed_rel_error,
+                         "wall_time_s": r.wall_time_s, "compile_time_s": r.compile_time_s,
+                         "steps": r.steps, "dof": r.dof})
+    return pd.DataFrame(rows)
+
+
+def cost_to_reach(table, scene):
+    """Wall time each family needs to reach each target error at the last snapshot, by
+    log-log interpolation between its resolutions; 'not reached' beyond its finest one."""
+    col = f"rel_l2@{_tag(scene.snapshots[-1])}"
+    rows = []
+    ok = table[(table.status == "ok") & (table.method != "exact")]
+    for fam, g in ok.groupby("family", sort=False):
+        g = g.sort_values("wall_time_s")
+        err, cost = g[col].to_numpy(), g.wall_time_s.to_numpy()
+        row = {"family": fam, "resolutions": len(g),
+               "best_rel_l2": float(err.min()), "at_wall_time_s": float(cost[np.argmin(err)])}
+        for target in TARGETS:
+            row[f"time_to_{target:.0%}"] = _interp_cost(err, cost, target)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _interp_cost(err, cost, target):
+    if err[0] <= target:
+        return f"<= {cost[0]:.3g} s"
+    for k in range(1, len(err)):
+        if err[k] <= target < err[k - 1]:
+            f = (math.log(target) - math.log(err[k - 1])) / (math.log(err[k]) - math.log(err[k - 1]))
+            return f"{math.exp(math.log(cost[k - 1]) + f * (math.log(cost[k]) - math.log(cost[k - 1]))):.3g} s"
+    return "not reached"
+
+
+# ---------------------------------------------------------------- figures
+def _paper_case(table, results, fam):
+    """The case of a family at the paper's resolution (1.875 mm), else its finest."""
+    g = table[(table.family == fam) & (table.status == "ok")]
+    if g.empty:
+        return None
+    at = g[np.isclose(g.resolution_m.astype(float), 1.875e-3, rtol=1e-6)] if \
+        g.resolution_m.notna().any() else g
+    row = (at if not at.empty else g.sort_values("dof")).iloc[-1]
+    return row, results.get(row.key)
+
+
+def figure_fields(study, table, results, out_dir):
+    """Fig. 3 analogue: rows = methods (exact first), columns = snapshot times."""
+    scene = study.scene
+    axes, pts = common_grid(scene)
+    fams = [f for f in dict.fromkeys(table.family) if f != "exact"]
+    exact_fields = [exact.pressure(scene, pts, t).reshape(COMMON_N, COMMON_N)
+                    for t in scene.snapshots]
+    vmax = max(np.percentile(np.abs(f), 99.5) for f in exact_fields)
+    nrow, ncol = 1 + len(fams), len(scene.snapshots)
+    fig, ax = plt.subplots(nrow, ncol, figsize=(2.6 * ncol + 1, 2.4 * nrow), squeeze=False)
+    ext = [scene.lower[0] * 1e3, scene.upper[0] * 1e3, scene.lower[1] * 1e3,
+           scene.upper[1] * 1e3]
+    im = None
+    for r in range(nrow):
+        label = "exact"
+        if r > 0:
+            got = _paper_case(table, results, fams[r - 1])
+            if got is None or got[1] is None:
+                continue
+            row, res = got
+            label = f"{fams[r - 1]}\n({row.series})"
+        for c, t in enumerate(scene.snapshots):
+            if r == 0:
+                f = exact_fields[c]
+            else:
+                f = sample_pressure(res, res.snapshot_at(t), pts, scene).reshape(COMMON_N,
+                                                                                 COMMON_N)
+            im = ax[r, c].imshow(f.T, origin="lower", extent=ext, cmap="RdBu_r",
+                                 vmin=-vmax, vmax=vmax)
+            ax[r, c].set_xticks([]), ax[r, c].set_yticks([])
+            if r == 0:
+                ax[r, c].set_title(f"t = {t * 1e3:.3f} ms")
+            if c == 0:
+                ax[r, c].set_ylabel(label, fontsize=8)
+    ax[-1, 0].set_xlabel("x [mm]")
+    fig.colorbar(im, ax=ax, shrink=0.6, label="gauge pressure p - p0 [Pa]")
+    fig.suptitle("Pressure of the 2-D pulse (paper Fig. 3), one colour scale, common points")
+    save_figure(fig, out_dir / "fig3_fields.png")
+
+
+def figure_cost_accuracy(study, table, out_dir):
+    scene = study.scene
+    col = f"rel_l2@{_tag(scene.snapshots[-1])}"
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    ok = table[(table.status == "ok") & (table.method != "exact")]
+    for fam, g in ok.groupby("family", sort=False):
+        g = g.sort_values("wall_time_s")
+        ax.loglog(g.wall_time_s, g[col], "o-", label=fam)
+    for target in TARGETS:
+        ax.axhline(target, color="grey", lw=0.6, ls=":")
+    ax.set_xlabel("wall time [s] (compile time excluded)")
+    ax.set_ylabel(f"relative L2 error at t = {scene.snapshots[-1] * 1e3:.1f} ms [-]")
+    ax.set_title("What accuracy costs: 2-D pulse, each method over its resolutions")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, out_dir / "cost_accuracy.png")
+
+
+# ---------------------------------------------------------------- report
+def _sph_paper_lines(table, scene):
+    g = table[(table.family == "sph") & (table.status == "ok")
+              & np.isclose(table.resolution_m.astype(float), 1.875e-3)]
+    if g.empty:
+        failed = table[(table.family == "sph") & (table.status != "ok")]
+        return [f"- SPH at the paper's settings did not finish: "
+                f"{'; '.join(failed.message.astype(str))}"] if not failed.empty else []
+    r = g.iloc[0]
+    errs = ", ".join(f"{r[f'rel_l2@{_tag(t)}']:.3f} at {t * 1e3:.3f} ms" for t in scene.snapshots)
+    claim = paper_claims()["pulse-sph-fast"]
+    verdict = ("agrees" if abs(r.wave_speed_rel_error - PAPER_SPEED_ERROR) < 0.005
+               else "does not agree")
+    return [f"- SPH at the paper's settings (h/s = {r.h_over_s:.3f}, cubic spline, full "
+            f"pressure, 3 fixed rows, dt = 5e-7 s): relative L2 error {errs}; wall time "
+            f"{r.wall_time_s:.3g} s for {int(r.steps)} steps ({int(r.dof)} particles).",
+            f"- Its effective wave speed is {r.wave_speed_m_s:.1f} m/s, "
+            f"{r.wave_speed_rel_error:+.2%} against c = {scene.medium.c:.2f} m/s. The paper "
+            f"(§{claim['section']}) says: {claim['text']}. Measured {r.wave_speed_rel_error:+.2%}"
+            f" vs claimed +{PAPER_SPEED_ERROR:.2%}: the claim {verdict} (within 0.5 points)."]
+
+
+def report(study, table, results, out_dir):
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scene = study.scene
+    lt = long_table(table, scene)
+    write_table(lt, out_dir / "errors")
+    ca = cost_to_reach(table, scene)
+    write_table(ca, out_dir / "cost_to_accuracy")
+    figure_fields(study, table, results, out_dir)
+    figure_cost_accuracy(study, table, out_dir)
+    last = f"rel_l2@{_tag(scene.snapshots[-1])}"
+    ok = table[table.status == "ok"]
+    cols = ["series", "method", "resolution_m", "h_over_s", last, "wave_speed_rel_error",
+            "wall_time_s", "compile_time_s", "steps", "dof"]
+    lines = [
+        f"# {study.name}: the 2-D Gaussian pulse (Hahn & Negrut 2010, §3.1)", "",
+        f"Scene `{study.scene_path.name}`: {scene.description}. Medium c = {scene.medium.c:.3f}"
+        f" m/s, rho0 = {scene.medium.rho0}; snapshots at "
+        f"{', '.join(f'{t * 1e3:.3f}' for t in scene.snapshots)} ms.", "",
+        "**Where the wall is.** The paper's square (0.1875 m) has three rows of fixed particles "
+        "on every side; the gas they enclose ends half a spacing past its last moving row, at "
+        "3 s = 5.625 mm inside the outer edge. Every reference method (FDTD, k-Wave, py-pde, "
+        "exact) has its rigid walls there: the scene's domain is "
+        f"[{scene.lower[0]}, {scene.upper[0]}] m in x and y. SPH keeps the paper's 100 x 100 "
+        "particles: the 94 x 94 fluid lattice in the domain plus 3 fixed layers outside it.", "",
+        "**Common points and metrics.** Errors are relative L2 / Linf norms of the gauge "
+        f"pressure against the exact mode series on the {COMMON_N} x {COMMON_N} cell centres of "
+        "the domain (the paper's fluid lattice). SPH is sampled there by Shepard-normalised "
+        "kernel interpolation (sum_j V_j p_j W / sum_j V_j W, V_j = m_j / rho_j, over fluid and "
+        "fixed particles); grid methods by cubic interpolation on their own grids. The "
+        "effective wave speed is the c' whose exact solution best fits a method's field at the "
+        f"last snapshot (least squares). Arrival errors: first time |p| at a probe reaches half "
+        "the exact peak there, minus the exact time (columns arrival_error_us@probeK in "
+        "results.csv).", "",
+        "## SPH at the paper's settings", "", *_sph_paper_lines(table, scene), "",
+        "## What accuracy costs", "",
+        "![cost and accuracy](cost_accuracy.png)", "",
+        markdown_table(ca) if not ca.empty else "(no finished cases)", "",
+        "## Fields (Fig. 3 analogue)", "", "![fields](fig3_fields.png)", "",
+        "## All cases", "", markdown_table(ok[[c for c in cols if c in ok.columns]]), "",
+        "Per-snapshot errors: [errors.md](errors.md).", "",
+    ]
+    failed = table[table.status != "ok"]
+    if not failed.empty:
+        lines += ["## Failed cases", "", markdown_table(failed[["series", "status", "message"]]),
+                  ""]
+    write_text(out_dir / "report.md", "\n".join(lines))
