@@ -85,6 +85,10 @@ def _check_bounds(table, name):
         assert cid in stored, f"case {cid} has no stored bounds"
         for m in STUDIES[name]:
             ref = stored[cid][m]
+            if math.isnan(ref["value"]) or math.isnan(row[m]):
+                # a metric that has no value (e.g. no meaningful wave-speed fit) must stay so
+                assert math.isnan(ref["value"]) and math.isnan(row[m]), f"{cid}: {m}"
+                continue
             assert abs(row[m] - ref["value"]) <= ref["tol"], (
                 f"{cid}: {m} = {row[m]:.5g}, stored {ref['value']:.5g} +- {ref['tol']}")
     assert seen == set(stored)

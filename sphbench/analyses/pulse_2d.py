@@ -54,14 +54,17 @@ def _resolution(case):
     return st.get("spacing") or st.get("dx")
 
 
-def _fit_speed(scene, pts, p_num, t):
-    """c' minimising || p_num - p_exact(c') ||_2 over 0.9 c .. 1.1 c."""
+def _fit_speed(scene, pts, p_num, t, span=0.15):
+    """c' minimising || p_num - p_exact(c') ||_2 over (1 -+ span) c; nan when the best fit
+    sits on the edge of that range (no meaningful speed: the field is wrong in shape)."""
     c = scene.medium.c
 
     def cost(cp):
         return float(np.sum((p_num - exact.pressure(scene, pts, t, c=cp)) ** 2))
-    res = minimize_scalar(cost, bounds=(0.9 * c, 1.1 * c), method="bounded",
-                          options={"xatol": 1e-5 * c})
+    lo, hi = (1 - span) * c, (1 + span) * c
+    res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-5 * c})
+    if min(res.x - lo, hi - res.x) < 1e-3 * c:
+        return math.nan
     return float(res.x)
 
 
