@@ -205,6 +205,9 @@ def main(argv=None):
                     help="time the --steps block this many times, report the best")
     ap.add_argument("--save", help="write the final state (after warmup + steps * repeat "
                                    "steps) to this .npz")
+    ap.add_argument("--compare", metavar="SNAPSHOT.npz",
+                    help="compare the final state with a sphbench snapshot of the same time "
+                         "(e.g. --warmup 0 --steps 106 against snapshot_000.npz, t = 5.3e-5 s)")
     ap.add_argument("--json", action="store_true", help="print the result as one JSON line too")
     args = ap.parse_args(argv)
 
@@ -234,11 +237,15 @@ def main(argv=None):
 
     # count RHS evaluations as they happen (a wrapper around the one compute() entry point)
     calls = [0]
+    in_rhs = [0.0]
     compute = a_eval.compute
 
     def counted(t, dt):
         calls[0] += 1
-        return compute(t, dt)
+        t0 = time.perf_counter()
+        r = compute(t, dt)
+        in_rhs[0] += time.perf_counter() - t0
+        return r
     a_eval.compute = counted
 
     t = 0.0
@@ -251,7 +258,7 @@ def main(argv=None):
         t += DT
     best = None
     for _ in range(max(1, args.repeat)):
-        c0 = calls[0]
+        c0, r0 = calls[0], in_rhs[0]
         t1 = time.perf_counter()
         for _ in range(args.steps):
             integrator.step(t, DT)
@@ -259,8 +266,8 @@ def main(argv=None):
         el = time.perf_counter() - t1
         n_rhs = calls[0] - c0
         if best is None or el < best[0]:
-            best = (el, n_rhs)
-    el, n_rhs = best
+            best = (el, n_rhs, in_rhs[0] - r0)
+    el, n_rhs, el_rhs = best
     n = sum(pa.get_number_of_particles() for pa in arrays)
 
     ok = all(np.all(np.isfinite(pa.get(p))) for pa in arrays for p in ("x", "y", "rho", "e"))
@@ -277,6 +284,9 @@ def main(argv=None):
         "warmup_steps": args.warmup, "steps": args.steps, "repeat": args.repeat,
         "rhs_per_step": n_rhs / args.steps,
         "ms_per_step": 1e3 * el / args.steps, "ms_per_rhs": 1e3 * el / max(n_rhs, 1),
+        # AccelerationEval.compute alone: equations and neighbour queries, without the
+        # stepper stages and nnps.update (binning), which the step time includes
+        "ms_in_acceleration_eval_per_step": 1e3 * el_rhs / args.steps,
         "compile_s": t_compile, "t_end": t, "finite": bool(ok),
         "max_speed": float(np.sqrt(np.max(fluid.u ** 2 + fluid.v ** 2))),
     }
@@ -287,7 +297,9 @@ def main(argv=None):
           f"max {nb['max']}; self excluded)")
     print(f"{args.steps} steps after {args.warmup} warm-up (best of {args.repeat}): "
           f"{res['ms_per_step']:.3f} ms/step, {res['rhs_per_step']:.0f} RHS/step, "
-          f"{res['ms_per_rhs']:.3f} ms/RHS   (compile/load {t_compile:.1f} s, "
+          f"{res['ms_per_rhs']:.3f} ms/RHS, of which "
+          f"{res['ms_in_acceleration_eval_per_step']:.3f} ms in AccelerationEval.compute   "
+          f"(compile/load {t_compile:.1f} s, "
           f"t = {t:.3g} s, max speed {res['max_speed']:.4g} m/s, finite {ok})")
     if args.json:
         print(json.dumps(res))
@@ -300,7 +312,33 @@ def main(argv=None):
                  p=np.concatenate([fluid.p, solid.p]),
                  fixed=np.r_[np.zeros(fluid.get_number_of_particles(), bool),
                              np.ones(solid.get_number_of_particles(), bool)])
+    if args.compare:
+        ok = compare(args.compare, arrays, t) and ok
     return 0 if ok else 1
+
+
+def compare(path, arrays, t):
+    """Largest differences from a sphbench snapshot (x, v, rho, p gauge), matched by lattice
+    site (particles move far less than a spacing here)."""
+    ref = np.load(path)
+    if abs(float(ref["t"]) - t) > 1e-3 * DT:
+        print(f"compare: snapshot is at t = {float(ref['t']):.6g} s, this run at {t:.6g} s")
+        return False
+    x = np.concatenate([np.c_[pa.x, pa.y] for pa in arrays])
+    v = np.concatenate([np.c_[pa.u, pa.v] for pa in arrays])
+    rho = np.concatenate([pa.rho for pa in arrays])
+    p = (GAMMA - 1.0) * rho * np.concatenate([pa.e for pa in arrays]) - (GAMMA - 1.0) * RHO0 * E0
+
+    def site(xy):
+        k = np.round(xy / S - 0.5).astype(np.int64)
+        return np.argsort(k[:, 0] * 100000 + k[:, 1])
+    a, b = site(x), site(ref["x"])
+    d = {"x": np.abs(x[a] - ref["x"][b]).max(), "v": np.abs(v[a] - ref["v"][b]).max(),
+         "rho": np.abs(rho[a] - ref["rho"][b]).max(), "p": np.abs(p[a] - ref["p"][b]).max()}
+    print(f"compare with {path} at t = {t:.6g} s: max |dx| {d['x']:.3g} m, max |dv| "
+          f"{d['v']:.3g} m/s (max |v| {np.abs(ref['v']).max():.3g}), max |drho| {d['rho']:.3g}, "
+          f"max |dp| {d['p']:.3g} Pa (max |p| {np.abs(ref['p']).max():.3g} Pa)")
+    return bool(d["p"] < 1e-5 * np.abs(ref["p"]).max() + 1e-6)
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from ...errors import ConfigError, UnstableRunError
 from ...kernels import kernel_id, sigma, support
 from ...result import Result, RunWriter, Snapshot
 from .particles import FIXED, FLUID, build_particles, lattice_counts
+from .integrate import drift, kick, predict
 from .rates import pair_rates
 from .rhs import PARALLEL_MIN, make_rhs, shepard_sample
 from .terms import select_terms
@@ -84,6 +85,9 @@ class _System:
                             self.terms.background_pressure)
         self.gamma, self.p0 = scene.medium.gamma, scene.medium.p0
         self.fixed = self.parts.kind == FIXED
+        self.fixed_idx = np.flatnonzero(self.fixed)
+        self.has_ghosts = self.terms.mirror_walls or self.terms.periodic
+        self.identity = np.arange(self.parts.n)
         # fixed layers beyond a piston move with it
         self.piston_fixed = []
         for pist in scene.pistons:
@@ -100,19 +104,25 @@ class _System:
 
     def evaluate(self, x, v, rho, u, t):
         """Rates (drho, acc, du) of the real particles at state (x, v, rho, u), time t."""
-        gx, gv, gsrc = make_ghosts(x, v, self.scene, self.terms, self.radius, t)
         n = x.shape[0]
-        idx = np.concatenate([np.arange(n), gsrc])
-        X = np.concatenate([x, gx])
         p = self.pressure(rho, u)
+        m = self.parts.m
+        if self.has_ghosts:
+            gx, gv, gsrc = make_ghosts(x, v, self.scene, self.terms, self.radius, t)
+            idx = np.concatenate([np.arange(n), gsrc])
+            X, V = np.concatenate([x, gx]), np.concatenate([v, gv])
+            rho, p, m = rho[idx], p[idx], m[idx]
+        else:      # fixed layers only: no images to make or copy
+            idx, X, V = self.identity, x, v
         st = self.settings
         drho, acc, du, pairs = pair_rates(
-            self.rhs, X, np.concatenate([v, gv]), rho[idx], p[idx], self.parts.m[idx], n,
+            self.rhs, X, V, rho, p, m, n,
             h=self.h, kappa=self.kappa, sig=self.sig, p0=self.p0, gamma=self.gamma,
             alpha=st["alpha"], beta=st["beta"], eta2=st["eta2"], terms=self.terms)
         self.pairs += pairs
-        acc[self.fixed] = 0.0
-        self._last = (X, idx)
+        if self.fixed_idx.size:
+            acc[self.fixed_idx] = 0.0
+        self._last = (X, idx)    # sampled (probes, lines) before the next drift moves x
         return drho, acc, du
 
     def wrap_periodic(self, x):
@@ -220,6 +230,10 @@ def warmup(scene, settings, n_particles=0):
                    gamma=scene.medium.gamma, alpha=settings["alpha"], beta=settings["beta"],
                    eta2=settings["eta2"], terms=terms, parallel=par)
     shepard_sample(x[:1].copy(), X, ones, ones, ones, h, support(kern), 1.0, kernel_id(kern))
+    z = np.zeros(len(x))
+    kick(v, z, z.copy(), v.copy(), z.copy(), z.copy(), 0.0)
+    predict(v, z, z, v, z, z, 0.0, v.copy(), z.copy(), z.copy())
+    drift(x.copy(), v, 0.0, np.ones(len(x), dtype=np.bool_))
     return time.perf_counter() - t0
 
 
@@ -284,22 +298,19 @@ def run(scene, settings, out_dir=None, progress=False):
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=total, desc=f"sph {scene.name}", unit="step", leave=False)
+    movable = ~sysm.fixed
+    vp, rhop, up = np.empty_like(v), np.empty_like(rho), np.empty_like(u)
     for stop, k, h_dt in schedule:
         for _ in range(k):
             half = 0.5 * h_dt
-            v += half * acc
-            rho += half * drho
-            u += half * du
-            x[~sysm.fixed] += h_dt * v[~sysm.fixed]
+            kick(v, rho, u, acc, drho, du, half)
+            drift(x, v, h_dt, movable)
             sysm.wrap_periodic(x)
             t += h_dt
             sysm.impose_walls(x, v, t)
-            drho_n, acc_n, du_n = sysm.evaluate(x, v + half * acc, rho + half * drho,
-                                                u + half * du, t)
-            drho, acc, du = drho_n, acc_n, du_n
-            v += half * acc
-            rho += half * drho
-            u += half * du
+            predict(v, rho, u, acc, drho, du, half, vp, rhop, up)
+            drho, acc, du = sysm.evaluate(x, vp, rhop, up, t)
+            kick(v, rho, u, acc, drho, du, half)
             sysm.impose_walls(x, v, t)
             steps += 1
             record_probes(t)
