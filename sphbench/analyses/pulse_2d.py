@@ -242,7 +242,14 @@ def _sph_paper_lines(table, scene):
             f"- Its effective wave speed is {r.wave_speed_m_s:.1f} m/s, "
             f"{r.wave_speed_rel_error:+.2%} against c = {scene.medium.c:.2f} m/s. The paper "
             f"(§{claim['section']}) says: {claim['text']}. Measured {r.wave_speed_rel_error:+.2%}"
-            f" vs claimed +{PAPER_SPEED_ERROR:.2%}: the claim {verdict} (within 0.5 points)."]
+            f" vs claimed +{PAPER_SPEED_ERROR:.2%}: the claim {verdict} (within 0.5 points).",
+            "- The others at the same resolution (1.875 mm), relative L2 error at "
+            f"{scene.snapshots[-1] * 1e3:.1f} ms and wall time: " + "; ".join(
+                f"{o.series} {o[f'rel_l2@{_tag(scene.snapshots[-1])}']:.3g} in "
+                f"{o.wall_time_s:.3g} s"
+                for _, o in table[(table.status == "ok") & (table.method != "exact")
+                                  & np.isclose(table.resolution_m.astype(float), 1.875e-3)
+                                  ].iterrows()) + "."]
 
 
 def report(study, table, results, out_dir):
