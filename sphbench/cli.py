@@ -236,6 +236,8 @@ def build_parser():
                    help="SPH lattice dimensions (none: skip the SPH throughput table)")
     b.add_argument("--max-particles", type=int, default=1_000_000)
     b.add_argument("--effects", action="store_true", help="also time each physical effect")
+    b.add_argument("--scaling", action="store_true",
+                   help="also time SPH and FDTD per step on 26^3 ... 151^3 (paper Fig. 9)")
     b.add_argument("--grids", action="store_true",
                    help="also time FDTD, k-Wave and py-pde at equal grid size")
     b.add_argument("--out", metavar="FILE", help="output file")
