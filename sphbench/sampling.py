@@ -52,7 +52,8 @@ def _shepard(result, snap, points, scene):
     x, p = snap.x, snap.p
     terms = select_terms(scene, st)
     if terms.mirror_walls or terms.periodic:
-        gx, _, src = make_ghosts(x, snap.v, scene, terms, support(kern) * h, snap.t)
+        fixed = snap.extra["kind"] != 0 if "kind" in snap.extra else None
+        gx, _, src = make_ghosts(x, snap.v, scene, terms, support(kern) * h, snap.t, fixed)
         x = np.concatenate([x, gx])
         p = np.concatenate([p, p[src]])
         rho = np.concatenate([rho, rho[src]])

@@ -34,8 +34,10 @@ SCHEMAS = {
         Option("h", "number", doc="smoothing length [m]", positive=True),
         Option("kernel", "string", "cubic_spline", "smoothing kernel",
                choices=("cubic_spline", "wendland_c2", "quintic_spline")),
-        Option("boundary", "string", "mirror", "wall treatment for rigid and piston walls",
-               choices=("mirror", "fixed_layers")),
+        Option("boundary", "string", "mirror", "wall treatment for rigid and piston walls: "
+               "mirror (images fill edges and corners), mirror_no_corners, "
+               "mirror_fixed_corners (fixed particles fill them), fixed_layers",
+               choices=("mirror", "mirror_no_corners", "mirror_fixed_corners", "fixed_layers")),
         Option("fixed_layers", "int", 3, "rows of fixed particles per wall (boundary = fixed_layers)",
                positive=True),
         Option("dt", "number", None, "time step [s]; default: half the stability limit",

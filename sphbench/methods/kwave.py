@@ -68,6 +68,13 @@ periodic grid (kwave.interpolation = "spectral", default) or multilinear on that
 
 Stability / accuracy limit: c dt / dx <= 2 / (pi sqrt(dim)) (k-Wave's pseudospectral limit,
 Tabei et al. 2002, that validate_simulation warns about); enforced by `check`.
+For this homogeneous, lossless, k-space-corrected scheme every mode obeys
+p^{n+1} - 2 cos(c|k|dt) p^n + p^{n-1} = 0, which is bounded at any dt (a 2-D pulse run at 10x
+the limit keeps its energy to 1e-14): the limit guards accuracy and the velocity-start filter
+M, not a blow-up. Runtime guard (every GUARD_INTERVAL steps, or settings["guard_interval"], and
+at the last step): non-finite pressure / velocity, or acoustic potential energy above
+GROWTH_LIMIT x the initial energy, stops the run with status "unstable" (what was recorded is
+written) and an UnstableRunError naming the step, time, worst cell and likely cause.
 
 Cost: wall_time_s is the time-stepping loop (k-Wave steps, running sums, probe sampling);
 snapshot assembly and writing are reported apart as output_time_s. compile_time_s = the one-off
@@ -95,6 +102,8 @@ DEFAULT_CFL = 0.3
 TIME_TOL = 1e-10            # relative tolerance for a snapshot time to be a whole step
 MAX_STEP_FACTOR = 10        # commensurate dt may shrink the step at most this much
 SUPPORTED = "k-Wave adapter supports rigid and periodic walls"
+GUARD_INTERVAL = 100        # steps between runtime health checks (settings key guard_interval)
+GROWTH_LIMIT = 1e3          # guard: acoustic potential energy above 1e3 x the initial energy
 
 
 def cfl_limit(dim):
@@ -456,16 +465,24 @@ def run(scene, settings, out_dir=None, progress=False):
             diag.append((t, step, energy))
         return bool(np.all(np.isfinite(p)) and np.all(np.isfinite(v)))
 
-    start, io_s, ok = time.perf_counter(), 0.0, True
+    e0 = _energy(p_init, v_init, rho0, c, dx, box.dim)
+    interval = int(settings.get("guard_interval") or GUARD_INTERVAL)
+    start, io_s, ok, why = time.perf_counter(), 0.0, True, None
     for step in range(nsteps + 1):
         vals = [r.step() for r in runs]
         if probe_w is not None:
             probe_p[step] = sum(vals)
+        if step and (step % interval == 0 or step == nsteps):
+            why = _guard(runs, box, x, e0, rho0, c, dt)
+            if why is not None:
+                ok = False
+                break
         if step in snap_at:
             t_out = time.perf_counter()
             ok = output(step)
             io_s += time.perf_counter() - t_out
             if not ok:
+                why = _guard(runs, box, x, e0, rho0, c, dt) or "non-finite values in a snapshot"
                 break
         if bar is not None and step:
             bar.update(1)
@@ -490,8 +507,50 @@ def run(scene, settings, out_dir=None, progress=False):
                    "cell_updates_per_s": (box.size_simulated * len(runs) * done / wall
                                           if wall > 0 else None)}
     if not ok:
-        msg = f"k-Wave run produced non-finite values by step {done} (t = {done * dt:.6g} s)"
+        lam, lim = c * dt / dx, cfl_limit(box.dim)
+        cause = (f"the time step is above k-Wave's limit (c dt/dx = {lam:.4g} > {lim:.4g}): "
+                 "reduce kwave.dt or kwave.cfl" if lam > lim * (1 + 1e-12) else
+                 f"c dt/dx = {lam:.4g} is within k-Wave's limit {lim:.4g}; check the initial "
+                 "state (finite, resolved on the grid)")
+        msg = (f"k-Wave run unstable at step {done}, t = {done * dt:.6g} s: {why}. "
+               f"Likely cause: {cause}")
         writer.finish(result, status="unstable", message=msg)
         raise UnstableRunError(msg)
     writer.finish(result)
     return result
+
+
+def _energy(p, v, rho0, c, dx, dim):
+    """Acoustic energy of physical-cell fields p (N,), v (N, dim) [J m^(dim-3)]."""
+    return float(np.sum(np.asarray(p) ** 2 / (2 * rho0 * c ** 2)
+                        + 0.5 * rho0 * np.sum(np.asarray(v) ** 2, axis=1)) * dx ** dim)
+
+
+def _guard(runs, box, x, e0, rho0, c, dt):
+    """A diagnosis string if the k-Wave state has gone wrong, else None: non-finite values in
+    any run's pressure or velocity, or an acoustic potential energy (cheap: no velocity
+    reconstruction) above GROWTH_LIMIT x the initial total energy -- a linear lossless run
+    never holds more potential energy than the total it started with."""
+    p_ext = 0.0
+    for r in runs:
+        qn = np.asarray(r.sim.p)
+        p_ext = p_ext + (qn if r.kind == "p" else dt * (r.sum - 0.5 * (r.first + qn)))
+        for name, arr in [("pressure", qn)] + [(f"velocity {AXES[a]}", np.asarray(u))
+                                                for a, u in enumerate(r.sim.u)]:
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                idx = np.unravel_index(int(np.argmax(bad)), arr.shape)
+                where = tuple(round(box.lower[a] + (i + 0.5) * box.dx, 12)
+                              for a, i in enumerate(idx))
+                return (f"non-finite {name} at simulated cell {tuple(int(i) for i in idx)} "
+                        f"(x = {where} m, on the image-extended grid)")
+    p = box.restrict(p_ext)
+    ep = float(np.sum(p ** 2) / (2 * rho0 * c ** 2) * box.dx ** box.dim)
+    i = int(np.argmax(np.abs(p)))
+    worst = f"worst cell {i} at x = {tuple(round(float(v), 12) for v in x[i])} m (p = {p[i]:.4g} Pa)"
+    if not np.isfinite(ep):
+        return f"non-finite acoustic energy; {worst}"
+    if ep > GROWTH_LIMIT * max(e0, 1e-300):
+        return (f"acoustic potential energy {ep:.4g} exceeds {GROWTH_LIMIT:g} x the initial "
+                f"energy {e0:.4g}; {worst}")
+    return None

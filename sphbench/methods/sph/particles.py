@@ -29,7 +29,8 @@ def lattice_counts(scene, spacing):
 
 def build_particles(scene, settings, terms):
     """Fluid on the cell-centred lattice of the domain; with fixed layers, `fixed_layers` rows
-    of FIXED particles continue that lattice outside every rigid or piston wall (corners too)."""
+    of FIXED particles continue that lattice outside every rigid or piston wall (corners too),
+    or, for boundary "mirror_fixed_corners", only in the edge and corner regions."""
     s = settings["spacing"]
     dim = scene.dim
     pad = []
@@ -43,8 +44,12 @@ def build_particles(scene, settings, terms):
         axes.append(scene.lower[a] + (i + 0.5) * s)
     grids = np.meshgrid(*axes, indexing="ij")
     x = np.stack([g.ravel(order="F") for g in grids], axis=1)   # x fastest
-    inside = np.all((x > np.asarray(scene.lower)) & (x < np.asarray(scene.upper)), axis=1)
-    kind = np.where(inside, FLUID, FIXED).astype(np.int64)
+    outside = (x < np.asarray(scene.lower)) | (x > np.asarray(scene.upper))
+    kind = np.where(outside.any(axis=1), FIXED, FLUID).astype(np.int64)
+    if terms.fixed_corners_only:
+        # mirror images cover the faces; fixed particles only where two walls meet
+        keep = outside.sum(axis=1) != 1
+        x, kind = x[keep], kind[keep]
 
     med = scene.medium
     v, p_gauge = scene.initial.fields(x, scene)

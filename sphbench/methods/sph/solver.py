@@ -108,7 +108,7 @@ class _System:
         p = self.pressure(rho, u)
         m = self.parts.m
         if self.has_ghosts:
-            gx, gv, gsrc = make_ghosts(x, v, self.scene, self.terms, self.radius, t)
+            gx, gv, gsrc = make_ghosts(x, v, self.scene, self.terms, self.radius, t, self.fixed)
             idx = np.concatenate([np.arange(n), gsrc])
             X, V = np.concatenate([x, gx]), np.concatenate([v, gv])
             rho, p, m = rho[idx], p[idx], m[idx]

@@ -21,7 +21,9 @@ class Terms:
     artificial_viscosity: bool = False  # Monaghan Pi_ij (alpha or beta > 0)
     background_pressure: bool = False   # p - p0 in the momentum equation
     mirror_walls: bool = False          # mirror particles made each step
+    mirror_corners: bool = True         # ... including images of images in edges and corners
     fixed_layers: bool = False          # fixed boundary particles
+    fixed_corners_only: bool = False    # ... only where two or more walls meet
     periodic: bool = False              # periodic image particles
     moving_wall: bool = False           # wall position / velocity follow a piston history
 
@@ -39,13 +41,16 @@ class Terms:
 def select_terms(scene, settings):
     walls = set(scene.walls.values())
     solid = bool(walls & {"rigid", "piston"})
+    b = settings["boundary"]
     return Terms(
         dim=scene.dim,
         kernel=settings["kernel"],
         artificial_viscosity=settings["alpha"] > 0 or settings["beta"] > 0,
         background_pressure=settings["background_pressure"],
-        mirror_walls=solid and settings["boundary"] == "mirror",
-        fixed_layers=solid and settings["boundary"] == "fixed_layers",
+        mirror_walls=solid and b.startswith("mirror"),
+        mirror_corners=b == "mirror",
+        fixed_layers=solid and b in ("fixed_layers", "mirror_fixed_corners"),
+        fixed_corners_only=b == "mirror_fixed_corners",
         periodic="periodic" in walls,
         moving_wall=bool(scene.pistons),
     )

@@ -5,8 +5,11 @@ and velocity differ:
   mirror   x' = 2 x_w - x, normal velocity v_n' = 2 v_w - v_n (v_w = 0 for a rigid wall, the
            piston's velocity for a moving one), tangential velocity unchanged;
   periodic x' = x +- L, same velocity.
-Axes are treated one after the other, each over the real particles and the ghosts made so far,
-so the corner regions are filled with images of images.
+Axes are treated one after the other. Boundary "mirror" images the real particles and the
+ghosts made so far, so edge and corner regions fill with images of images; "mirror_no_corners"
+(the paper's second approach) images real particles only and leaves those regions empty;
+"mirror_fixed_corners" (its third) does the same and fills them with fixed particles
+(`particles.build_particles`).
 """
 from __future__ import annotations
 
@@ -30,16 +33,21 @@ def wall_positions(scene, t):
 
 
 @nb.njit(cache=True)
-def _images(x, v, gx, gv, gs, a, periodic, lo, hi, shift_or_vw_lo, shift_or_vw_hi, radius):
-    """gx, gv, gs followed by the images along axis a of the real particles and of the ghosts
-    so far: first those of the lower end, then those of the upper end, each in index order.
+def _images(x, v, gx, gv, gs, a, periodic, lo, hi, shift_or_vw_lo, shift_or_vw_hi, radius,
+            of_ghosts, skip):
+    """gx, gv, gs followed by the images along axis a of the real particles and (of_ghosts) of
+    the ghosts so far: first those of the lower end, then those of the upper end, each in index
+    order. Real particles with skip[k] (fixed corner particles) are not imaged.
     periodic: lo, hi are the thresholds x < lo, x > hi and the shifts +-L move the copies;
     mirror: lo, hi are the wall positions, the normal velocity becomes 2 v_w - v_n."""
     n, dim = x.shape
     ng = gx.shape[0]
+    nsrc = n + ng if of_ghosts else n
     out_n = ng
     for end in range(2):
-        for k in range(n + ng):
+        for k in range(nsrc):
+            if k < n and skip[k]:
+                continue
             xa = x[k, a] if k < n else gx[k - n, a]
             out_n += _selected(xa, end, periodic, lo, hi, radius)
     ox = np.empty((out_n, dim))
@@ -52,7 +60,9 @@ def _images(x, v, gx, gv, gs, a, periodic, lo, hi, shift_or_vw_lo, shift_or_vw_h
     for end in range(2):
         w = lo if end == 0 else hi
         sv = shift_or_vw_lo if end == 0 else shift_or_vw_hi
-        for k in range(n + ng):
+        for k in range(nsrc):
+            if k < n and skip[k]:
+                continue
             xa = x[k, a] if k < n else gx[k - n, a]
             if not _selected(xa, end, periodic, lo, hi, radius):
                 continue
@@ -77,19 +87,24 @@ def _selected(xa, end, periodic, lo, hi, radius):
     return (xa - lo) < radius if end == 0 else -1.0 * (xa - hi) < radius
 
 
-def make_ghosts(x, v, scene, terms, radius, t):
-    """Ghost positions, velocities and the index of each ghost's real source particle."""
+def make_ghosts(x, v, scene, terms, radius, t, fixed=None):
+    """Ghost positions, velocities and the index of each ghost's real source particle.
+    `fixed` (bool per real particle) marks fixed particles, which mirrors do not image."""
     x = np.ascontiguousarray(x, dtype=float)
     v = np.ascontiguousarray(v, dtype=float)
     gx, gv, gs = x[:0], v[:0], np.zeros(0, dtype=np.int64)
+    none = np.zeros(x.shape[0], dtype=np.bool_)
+    skip = none if fixed is None else np.ascontiguousarray(fixed, dtype=np.bool_)
     walls = wall_positions(scene, t) if terms.mirror_walls else None
     for a in range(scene.dim):
         if scene.wall(a, "lower") == "periodic":
             L = scene.length[a]
             gx, gv, gs = _images(x, v, gx, gv, gs, a, True, scene.lower[a] + radius,
-                                 scene.upper[a] - radius, float(L), float(-L), radius)
+                                 scene.upper[a] - radius, float(L), float(-L), radius, True,
+                                 none)
         elif terms.mirror_walls:
             (xlo, vlo), (xhi, vhi) = walls[(a, "lower")], walls[(a, "upper")]
             gx, gv, gs = _images(x, v, gx, gv, gs, a, False, float(xlo), float(xhi),
-                                 float(vlo), float(vhi), float(radius))
+                                 float(vlo), float(vhi), float(radius), terms.mirror_corners,
+                                 skip)
     return gx, gv, gs

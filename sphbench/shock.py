@@ -1,0 +1,99 @@
+"""Exact piston-driven shock in an ideal gas (the large-amplitude limit of the piston scenes).
+
+A piston starting impulsively at constant speed u_p into an ideal gas at rest (gamma, rho0, p0,
+c0) drives a shock of constant speed S; between the piston face and the shock the gas is
+uniform and moves with the piston. In the shock frame the gas arrives at w0 = S and leaves at
+w2 = S - u_p; the Rankine-Hugoniot conditions
+
+  mass      rho0 S = rho2 (S - u_p)
+  momentum  p0 + rho0 S^2 = p2 + rho2 (S - u_p)^2      ->  p2 - p0 = rho0 S u_p
+  energy    h0 + S^2 / 2 = h2 + (S - u_p)^2 / 2,        h = gamma / (gamma - 1) p / rho
+
+give, with M_s = S / c0 and M_p = u_p / c0, the piston relation u_p = 2 c0 / (gamma + 1)
+(M_s - 1 / M_s) (eliminate rho2 and p2 from the energy condition), i.e. the quadratic
+M_s^2 - (gamma + 1) / 2 M_p M_s - 1 = 0, whose positive root is
+
+  S = c0 (a + sqrt(1 + a^2)),   a = (gamma + 1) / 4 M_p,
+  p2 = p0 + rho0 S u_p,   rho2 = rho0 S / (S - u_p),   u2 = u_p.
+
+Weak-shock limit (u_p -> 0): S -> c0 (1 + (gamma + 1) / 4 M_p), p2 - p0 -> rho0 c0 u_p, the
+linear step of `sphbench.methods.exact.piston_pressure`. The piston's work per unit area,
+p2 u_p t, equals the gain of kinetic plus internal energy of the shocked gas.
+
+Valid for a piston with history "step" moving into the gas (v0 > 0), until the shock reaches
+the far wall (t - t_start < L / S).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ConfigError
+from .methods.exact import _piston_setup, _piston_xi, _points
+
+
+@dataclass(frozen=True)
+class ShockState:
+    S: float        # shock speed [m/s]
+    p2: float       # absolute pressure behind the shock [Pa]
+    rho2: float     # density behind the shock [kg/m^3]
+    u2: float       # gas speed behind the shock, = u_p [m/s] (into the domain)
+    p0: float       # pressure ahead [Pa]
+    rho0: float     # density ahead [kg/m^3]
+
+    @property
+    def dp(self):
+        """Gauge jump p2 - p0 [Pa]."""
+        return self.p2 - self.p0
+
+
+def shock_state(gamma, rho0, p0, u_p):
+    """Post-shock state for a piston at speed u_p > 0 into gas (gamma, rho0, p0) at rest."""
+    if not u_p > 0:
+        raise ValueError(f"a piston drives a shock only moving into the gas (u_p > 0), got {u_p}")
+    c0 = math.sqrt(gamma * p0 / rho0)
+    a = 0.25 * (gamma + 1.0) * u_p / c0
+    S = c0 * (a + math.sqrt(1.0 + a * a))
+    return ShockState(S=S, p2=p0 + rho0 * S * u_p, rho2=rho0 * S / (S - u_p), u2=u_p,
+                      p0=p0, rho0=rho0)
+
+
+def _setup(scene):
+    piston, length = _piston_setup(scene)
+    if piston.history != "step":
+        raise ConfigError(scene.source, "sources[0].history", piston.history,
+                          "the exact shock needs a piston with history = 'step'")
+    if not piston.v0 > 0:
+        raise ConfigError(scene.source, "sources[0].v0", piston.v0,
+                          "the exact shock needs a piston moving into the gas (v0 > 0)")
+    med = scene.medium
+    return piston, length, shock_state(med.gamma, med.rho0, med.p0, piston.v0)
+
+
+def piston_shock(scene):
+    """(S, p2, rho2, u2) of the scene's piston: shock speed, absolute pressure, density and gas
+    speed (into the domain) behind the shock."""
+    _, _, st = _setup(scene)
+    return st.S, st.p2, st.rho2, st.u2
+
+
+def shock_position(scene, t):
+    """Distance of the shock from the piston's start position at time t."""
+    piston, _, st = _setup(scene)
+    return st.S * max(t - piston.t_start, 0.0)
+
+
+def piston_shock_pressure(x, t, scene):
+    """Exact gauge pressure (N,) at points x (N, dim) or (N,) in 1-D, time t: p2 - p0 between the
+    piston face and the shock, 0 ahead of it, nan behind the piston face (no gas there).
+    ValueError once the shock has reached the far wall (reflections are not modelled)."""
+    piston, length, st = _setup(scene)
+    tau = max(t - piston.t_start, 0.0)
+    if st.S * tau > length * (1 + 1e-12):
+        raise ValueError(f"t = {t} s: the shock (S = {st.S:.6g} m/s) reached the far wall at "
+                         f"t = {piston.t_start + length / st.S:.6g} s; no reflection modelled")
+    xi = _piston_xi(_points(x, scene)[:, 0], scene, piston)
+    out = np.where(xi < st.S * tau, st.dp, 0.0)
+    return np.where(xi < piston.v0 * tau, np.nan, out)
