@@ -199,3 +199,50 @@ def nearest_interp_1d(x_src, f_src, x_dst, extrapolate=False):
     if not extrapolate:
         out = np.where((xd < xs[0]) | (xd > xs[-1]), np.nan, out)
     return out
+
+
+# ---------------------------------------------------------------- plane-wave noise
+def plane_wave_noise(x, p, v, p_exact, plateau, v0, axis=0, slab=None, margin=0.0,
+                     fronts=()):
+    """Noise of a plane wave along `axis` (all zero for the exact solution).
+
+    Over the points farther than `margin` from every exact front position in `fronts`
+    (where the exact field is flat):
+      plateau_rms     RMS of (p - p_exact), relative to the plateau height
+      cross_p_rms     RMS over slabs of width `slab` along the axis of the spread of p within
+                      each slab (the cross-sectional variation), relative to the plateau
+      transverse_rms  RMS of the velocity components across the axis, relative to v0
+      plateau_error   mean of (p - p_exact) where p_exact != 0, relative to the plateau
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    xa = x[:, axis]
+    keep = np.ones(len(xa), dtype=bool)
+    for f in fronts:
+        keep &= np.abs(xa - f) > margin
+    dp = (p - p_exact)[keep]
+    out = {"plateau_rms": float(np.sqrt(np.mean(dp**2))) / plateau if dp.size else np.nan}
+    inside = keep & (np.abs(p_exact) > 0)
+    out["plateau_error"] = (float(np.mean((p - p_exact)[inside])) / plateau
+                            if inside.any() else np.nan)
+    if slab:
+        ids = np.floor((xa[keep] - xa.min()) / slab).astype(np.int64)
+        pk = p[keep]
+        counts = np.bincount(ids)
+        sums = np.bincount(ids, pk)
+        sq = np.bincount(ids, pk**2)
+        ok = counts > 1
+        var = np.maximum(sq[ok] / counts[ok] - (sums[ok] / counts[ok]) ** 2, 0.0)
+        out["cross_p_rms"] = float(np.sqrt(np.mean(var))) / plateau if ok.any() else np.nan
+    vt = np.delete(np.atleast_2d(v)[keep], axis, axis=1)
+    out["transverse_rms"] = (float(np.sqrt(np.mean(np.sum(vt**2, axis=1)))) / abs(v0)
+                             if vt.size else 0.0)
+    return out
+
+
+def growth_rate(t, values):
+    """Least-squares slope of values against t [per second]: how fast a noise measure grows."""
+    t, values = np.asarray(t, dtype=float), np.asarray(values, dtype=float)
+    ok = np.isfinite(values)
+    if ok.sum() < 2:
+        return np.nan
+    return float(np.polyfit(t[ok], values[ok], 1)[0])

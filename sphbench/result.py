@@ -5,7 +5,8 @@ A run directory holds:
                       compile_time_s, steps, dof), diagnostics summary, versions, status
                       ("ok" | "unstable" | "running"), message, and the list of snapshots
   snapshot_NNN.npz    t (s), x (N, dim) sample points [m], p (N,) gauge pressure p - p0 [Pa],
-                      v (N, dim) [m/s], optional rho, u (SPH) and, for each recorded line k,
+                      v (N, dim) [m/s], optional rho, u, m, kind (SPH: density, energy, mass,
+                      0 fluid / 1 fixed) and, for each recorded line k,
                       line{k}_x (n, dim) and line{k}_p (n,)
   probes.csv          t and one gauge-pressure column per probe point (p0, p1, ...) [Pa]
   diagnostics.csv     t and the method's health / conservation quantities

@@ -48,7 +48,11 @@ def _shepard(result, snap, points, scene):
     kern, h = st["kernel"], st["h"]
     dim = points.shape[1]
     rho = snap.extra["rho"]
-    mass = st["mass"] if st.get("mass") is not None else scene.medium.rho0 * st["spacing"] ** dim
+    if "m" in snap.extra:
+        mass = snap.extra["m"]
+    else:   # runs written before masses were stored: uniform mass
+        m0 = st["mass"] if st.get("mass") is not None else scene.medium.rho0 * st["spacing"] ** dim
+        mass = np.full(len(rho), m0)
     x, p = snap.x, snap.p
     terms = select_terms(scene, st)
     if terms.mirror_walls or terms.periodic:
@@ -57,6 +61,7 @@ def _shepard(result, snap, points, scene):
         x = np.concatenate([x, gx])
         p = np.concatenate([p, p[src]])
         rho = np.concatenate([rho, rho[src]])
+        mass = np.concatenate([mass, mass[src]])
     tree = cKDTree(x)
     radius = support(kern) * h
     num = np.zeros(len(points))
@@ -65,7 +70,7 @@ def _shepard(result, snap, points, scene):
         if nbrs:
             nbrs = np.asarray(nbrs)
             r = np.linalg.norm(x[nbrs] - points[k], axis=1)
-            w = mass / rho[nbrs] * W(kern, r, h, dim)
+            w = mass[nbrs] / rho[nbrs] * W(kern, r, h, dim)
             num[k], den[k] = np.dot(w, p[nbrs]), w.sum()
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 0, num / den, np.nan)

@@ -70,6 +70,7 @@ SCHEMAS = {
                positive=True, optional=True),
         Option("interpolation", "string", "spectral", "line and probe sampling: trigonometric "
                "(band-limited) or multilinear", choices=("spectral", "linear")),
+        Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
     ),
     "pypde": (
         Option("dx", "number", doc="cell size [m] (cell-centred py-pde CartesianGrid)",

@@ -138,3 +138,28 @@ def test_nearest_interp_1d_picks_nearest_sample():
     np.testing.assert_array_equal(out[:4], [10.0, 20.0, 30.0, 10.0])
     assert np.isnan(out[4])
     assert M.nearest_interp_1d(xs, f, [3.0], extrapolate=True)[0] == 30.0
+
+
+def test_plane_wave_noise_is_zero_for_the_exact_wave_and_measures_what_it_says():
+    from sphbench.metrics import growth_rate, plane_wave_noise
+    rng = np.random.default_rng(3)
+    x = np.stack([rng.uniform(0, 1, 4000), rng.uniform(-0.05, 0.05, 4000),
+                  rng.uniform(-0.05, 0.05, 4000)], axis=1)
+    exact = np.where(x[:, 0] < 0.5, 2.0, 0.0)
+    v = np.zeros_like(x)
+    clean = plane_wave_noise(x, exact, v, exact, plateau=2.0, v0=1.0, slab=0.05, margin=0.02,
+                             fronts=(0.5,))
+    assert all(abs(val) < 1e-14 for val in clean.values())
+    # noise that varies across the tube only: the slab spread sees it, its mean is zero
+    wobble = 0.1 * np.sign(x[:, 1])
+    noisy = plane_wave_noise(x, exact + wobble, v, exact, plateau=2.0, v0=1.0, slab=0.05)
+    assert noisy["plateau_rms"] == pytest.approx(0.05, rel=1e-12)
+    assert noisy["cross_p_rms"] == pytest.approx(0.05, rel=0.02)
+    v[:, 1] = 0.3
+    assert plane_wave_noise(x, exact, v, exact, 2.0, 1.0)["transverse_rms"] == \
+        pytest.approx(0.3, rel=1e-12)
+    # a uniform 5 % over-estimate is a level error, not a spread
+    lvl = plane_wave_noise(x, exact * 1.05, np.zeros_like(x), exact, 2.0, 1.0, slab=0.05)
+    assert lvl["plateau_error"] == pytest.approx(0.05, rel=1e-12)
+    assert lvl["cross_p_rms"] < 1e-12
+    assert growth_rate([0, 1, 2], [1.0, 3.0, 5.0]) == pytest.approx(2.0)

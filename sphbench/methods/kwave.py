@@ -547,7 +547,8 @@ def _guard(runs, box, x, e0, rho0, c, dt):
     p = box.restrict(p_ext)
     ep = float(np.sum(p ** 2) / (2 * rho0 * c ** 2) * box.dx ** box.dim)
     i = int(np.argmax(np.abs(p)))
-    worst = f"worst cell {i} at x = {tuple(round(float(v), 12) for v in x[i])} m (p = {p[i]:.4g} Pa)"
+    where = tuple(round(float(v), 12) for v in x[i])
+    worst = f"worst cell {i} at x = {where} m (p = {p[i]:.4g} Pa)"
     if not np.isfinite(ep):
         return f"non-finite acoustic energy; {worst}"
     if ep > GROWTH_LIMIT * max(e0, 1e-300):

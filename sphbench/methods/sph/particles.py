@@ -59,5 +59,8 @@ def build_particles(scene, settings, terms):
     rho = med.rho0 * ratio ** (1.0 / med.gamma)
     u = med.p0 * ratio / ((med.gamma - 1.0) * rho)
     mass = settings["mass"] if settings["mass"] is not None else med.rho0 * s**dim
-    m = np.full(x.shape[0], mass)
+    # mass follows density on the lattice, so every particle's volume m / rho is the lattice
+    # cell: an initial density bump with equal masses would put a spurious p0 / rho^2
+    # gradient into the full-pressure momentum equation (no effect at uniform density)
+    m = mass * rho / med.rho0
     return Particles(x=x, v=v, rho=rho, u=u, m=m, kind=kind, x_init=x.copy())

@@ -149,7 +149,8 @@ class _System:
 
 def _snapshot(sysm, t, x, v, rho, u):
     p = sysm.pressure(rho, u) - sysm.p0
-    extra = {"rho": rho.copy(), "u": u.copy(), "kind": sysm.parts.kind.copy()}
+    extra = {"rho": rho.copy(), "u": u.copy(), "kind": sysm.parts.kind.copy(),
+             "m": sysm.parts.m.copy()}
     for k, line in enumerate(sysm.scene.lines):
         pts = line.points()
         extra[f"line{k}_x"] = pts
@@ -174,7 +175,7 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
     scene, st = sysm.scene, sysm.settings
     cause = (f"likely causes: time step (dt = {st['dt_used']:.3g} s, limit "
              f"{stability_limit(scene, st):.3g} s), h/s = {st['h'] / st['spacing']:.3g}"
-             + ("" if sysm.terms.background_pressure else
+             + ("" if sysm.terms.background_pressure or scene.dim == 1 else
                 " with full pressure (a square lattice under p0 can be unstable; try "
                 "sph.background_pressure=true)")
              + (f", wall treatment '{st['boundary']}'"

@@ -1,0 +1,160 @@
+"""Paper §3.3: the piston-driven plane wave in the tube, and the noise each wall treatment adds.
+
+For a plane wave every cross-section is uniform, so any spread of pressure across the tube, any
+velocity across its axis and any deviation from the exact plateau is noise (all zero for the
+exact solution; `sphbench.metrics.plane_wave_noise`). They are measured at every snapshot away
+from the exact fronts (a margin of 3 h, or 3 dx), and their growth rate is fitted over time.
+The plateau level error is reported before the reflection at the far end and after it.
+"""
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .. import metrics  # noqa: E402
+from ..methods import exact  # noqa: E402
+from ..report import markdown_table, save_figure, write_table, write_text  # noqa: E402
+
+NOISE = ("plateau_rms", "cross_p_rms", "transverse_rms", "plateau_error")
+
+
+def _tag(t):
+    return f"{t * 1e3:.2f}ms"
+
+
+def fronts(scene, t, c):
+    """Positions of the exact solution's jumps along the tube at time t (piston at lower x)."""
+    L, lo = scene.length[0], scene.lower[0]
+    out, n = [], 0
+    while c * t - 2 * n * L > -L:
+        for pos in (c * t - 2 * n * L, 2 * (n + 1) * L - c * t):
+            if 0.0 <= pos <= L:
+                out.append(lo + pos)
+        n += 1
+    return out
+
+
+def _fluid(snap):
+    if "kind" in snap.extra:
+        f = snap.extra["kind"] == 0
+        return snap.x[f], snap.p[f], snap.v[f]
+    return snap.x, snap.p, snap.v
+
+
+def case_metrics(case, result, study):
+    scene = case.scene
+    med, piston = scene.medium, scene.pistons[0]
+    plateau = med.impedance * piston.v0
+    st = case.settings
+    res = st.get("spacing") or st.get("dx") or 0.0
+    margin = 3.0 * (st.get("h") or res)
+    out = {"treatment": st.get("boundary", case.method), "resolution_m": res}
+    reflect = scene.length[0] / med.c
+    before = [t for t in scene.snapshots if t < reflect]
+    for t in scene.snapshots:
+        x, p, v = _fluid(result.snapshot_at(t))
+        pe = exact.pressure(scene, x, t)
+        m = metrics.plane_wave_noise(x, p, v, pe, plateau, piston.v0, slab=res or None,
+                                     margin=margin, fronts=fronts(scene, t, med.c))
+        for k in NOISE:
+            out[f"{k}@{_tag(t)}"] = m.get(k, math.nan)
+    times = np.asarray(scene.snapshots)
+    for k in ("plateau_rms", "cross_p_rms", "transverse_rms"):
+        out[f"{k}_growth_per_ms"] = 1e-3 * metrics.growth_rate(
+            times, [out[f"{k}@{_tag(t)}"] for t in times])
+    out["plateau_error_before"] = out[f"plateau_error@{_tag(before[-1])}"] if before else math.nan
+    out["plateau_error_after"] = out[f"plateau_error@{_tag(times[-1])}"]
+    return out
+
+
+def _scene(study):
+    """The scene as the cases ran it (series may override the file's snapshot times)."""
+    return study.cases[0].scene if study.cases else study.scene
+
+
+def figure_plane(study, table, results, out_dir):
+    """Fig. 8 analogue: pressure on the plane y = 0 (particles / nodes within half a spacing)."""
+    scene = _scene(study)
+    ok = table[(table.status == "ok") & (table.method != "exact")]
+    plateau = scene.medium.impedance * scene.pistons[0].v0
+    nrow, ncol = len(ok), len(scene.snapshots)
+    fig, ax = plt.subplots(nrow, ncol, figsize=(2.2 * ncol + 1.5, 1.3 * nrow + 1),
+                           squeeze=False, sharex=True, sharey=True)
+    sc = None
+    for r, (_, row) in enumerate(ok.iterrows()):
+        res = results[row.key]
+        for c, t in enumerate(scene.snapshots):
+            x, p, _ = _fluid(res.snapshot_at(t))
+            sel = np.abs(x[:, 1]) <= 0.5 * row.resolution_m + 1e-12
+            sc = ax[r, c].scatter(x[sel, 0], x[sel, 2], c=p[sel] / plateau, s=3, cmap="viridis",
+                                  vmin=-0.5, vmax=2.5)
+            if r == 0:
+                ax[r, c].set_title(f"{t * 1e3:.2f} ms", fontsize=8)
+        ax[r, 0].set_ylabel(f"{row.series}\nz [m]", fontsize=7)
+    for c in range(ncol):
+        ax[-1, c].set_xlabel("x [m]")
+    fig.colorbar(sc, ax=ax, shrink=0.7, label="(p - p0) / (rho0 c v0) [-]")
+    fig.suptitle("Pressure on the plane y = 0 (paper Fig. 8)")
+    save_figure(fig, out_dir / "fig8_plane.png")
+
+
+def figure_noise(study, table, out_dir):
+    scene = _scene(study)
+    t = np.asarray(scene.snapshots) * 1e3
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for _, row in table[(table.status == "ok") & (table.method != "exact")].iterrows():
+        for a, k in zip(ax, ("plateau_rms", "cross_p_rms")):
+            a.plot(t, [row[f"{k}@{_tag(s)}"] for s in scene.snapshots], "o-", ms=3,
+                   label=row.series)
+    for a, title in zip(ax, ("RMS deviation from the exact plateau",
+                             "RMS cross-sectional spread of p")):
+        a.set_xlabel("t [ms]")
+        a.set_ylabel(f"{title} / (rho0 c v0) [-]")
+        a.set_yscale("log")
+        a.grid(alpha=0.3, which="both")
+    ax[0].axvline(1e3 * scene.length[0] / scene.medium.c, color="grey", ls=":", lw=0.8)
+    ax[1].legend(fontsize=7)
+    fig.suptitle("Boundary noise against time (reflection at the far end: dotted)")
+    fig.tight_layout()
+    save_figure(fig, out_dir / "noise_vs_time.png")
+
+
+def report(study, table, results, out_dir):
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scene = _scene(study)
+    ok = table[table.status == "ok"]
+    cols = (["series", "treatment", "resolution_m", "plateau_error_before",
+             "plateau_error_after"]
+            + [f"plateau_rms@{_tag(t)}" for t in scene.snapshots]
+            + ["plateau_rms_growth_per_ms", "cross_p_rms_growth_per_ms",
+               "transverse_rms_growth_per_ms", "wall_time_s", "steps", "dof"])
+    summary = ok[[c for c in cols if c in ok.columns]]
+    write_table(summary, out_dir / "noise")
+    if not ok.empty:
+        figure_plane(study, table, results, out_dir)
+        figure_noise(study, table, out_dir)
+    reflect = scene.length[0] / scene.medium.c
+    lines = [
+        f"# {study.name}: boundary noise in the piston-driven tube (Hahn & Negrut 2010, §3.3)",
+        "", f"Scene `{study.scene_path.name}`: {scene.description}. The front reaches the far "
+        f"end at {reflect * 1e3:.2f} ms; snapshots at "
+        f"{', '.join(f'{t * 1e3:.2f}' for t in scene.snapshots)} ms.", "",
+        "Noise measures (zero for the exact plane wave), relative to the plateau rho0 c v0 (or "
+        "v0 for velocity), over the fluid away from the exact fronts (3 h or 3 dx): "
+        "plateau_rms = RMS of p - p_exact; cross_p_rms = RMS over slabs one spacing thick of the "
+        "spread of p within the slab; transverse_rms = RMS of the velocity across the axis; "
+        "plateau_error = mean of p - p_exact where the exact pressure is non-zero. Growth rates "
+        "are least-squares slopes over the snapshots.", "",
+        "![plane y = 0](fig8_plane.png)", "", "![noise](noise_vs_time.png)", "",
+        markdown_table(summary), "",
+    ]
+    failed = table[table.status != "ok"]
+    if not failed.empty:
+        lines += ["## Failed cases", "", markdown_table(failed[["series", "status", "message"]]),
+                  ""]
+    write_text(out_dir / "report.md", "\n".join(lines))
