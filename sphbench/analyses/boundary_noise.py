@@ -78,7 +78,8 @@ def _scene(study):
 
 
 def figure_plane(study, table, results, out_dir):
-    """Fig. 8 analogue: pressure on the plane y = 0 (particles / nodes within half a spacing)."""
+    """Fig. 8 analogue: pressure on the lattice plane nearest y = 0 (particles / nodes within
+    half a spacing of it)."""
     scene = _scene(study)
     ok = table[(table.status == "ok") & (table.method != "exact")]
     plateau = scene.medium.impedance * scene.pistons[0].v0
@@ -90,7 +91,9 @@ def figure_plane(study, table, results, out_dir):
         res = results[row.key]
         for c, t in enumerate(scene.snapshots):
             x, p, _ = _fluid(res.snapshot_at(t))
-            sel = np.abs(x[:, 1]) <= 0.5 * row.resolution_m + 1e-12
+            # the lattice plane nearest y = 0 (a plane at y = 0 may fall between two rows)
+            y_row = x[np.argmin(np.abs(x[:, 1])), 1]
+            sel = np.abs(x[:, 1] - y_row) < 0.5 * row.resolution_m
             sc = ax[r, c].scatter(x[sel, 0], x[sel, 2], c=p[sel] / plateau, s=3, cmap="viridis",
                                   vmin=-0.5, vmax=2.5)
             if r == 0:
@@ -99,7 +102,7 @@ def figure_plane(study, table, results, out_dir):
     for c in range(ncol):
         ax[-1, c].set_xlabel("x [m]")
     fig.colorbar(sc, ax=ax, shrink=0.7, label="(p - p0) / (rho0 c v0) [-]")
-    fig.suptitle("Pressure on the plane y = 0 (paper Fig. 8)")
+    fig.suptitle("Pressure on the lattice plane nearest y = 0 (paper Fig. 8)")
     save_figure(fig, out_dir / "fig8_plane.png")
 
 
