@@ -44,3 +44,41 @@ def test_background_subtraction_keeps_it_bounded():
     assert d.max_speed.max() < 1.5 * AMP
     E = d.total_energy + 101320.0 * d.volume
     assert np.max(np.abs(E - E.iloc[0])) < 0.1 * d.kinetic_energy.max()
+
+
+def _long_pulse(t_end, **kw):
+    from pathlib import Path
+
+    from sphbench.scene import load_scene
+    root = Path(__file__).resolve().parents[1]
+    scene = load_scene(root / "studies" / "scenes" / "pulse-2d-long.toml")
+    scene = scene.__class__(**{**scene.__dict__, "t_end": t_end, "snapshots": (t_end,),
+                               "probes": (), "lines": ()})
+    st = sph_settings(spacing=3.75e-3, h=5e-3, dt=1e-6, boundary="fixed_layers",
+                      mass=1.408e-5, guard_interval=250, **kw)
+    return scene, st
+
+
+def test_long_pulse_with_background_subtraction_stays_bounded():
+    """The 2-D pulse at 47 x 47 for 10 ms (10,000 steps, ~21 wall-to-wall transits): the
+    guard never fires (no particle leaves, no energy growth), E + p0 V stays within 5 % of the
+    initial kinetic energy (measured 1.1 % over 10 ms, 4.9 % over 40 ms) and the kinetic
+    energy does not grow."""
+    scene, st = _long_pulse(1e-2, background_pressure=True)
+    r = solver.run(scene, st)
+    d = r.diagnostics
+    E = d.total_energy + 101320.0 * d.volume
+    ke0 = d.kinetic_energy.iloc[0]
+    assert r.cost["steps"] == 10000
+    assert (E.max() - E.min()) < 0.05 * ke0
+    assert d.kinetic_energy.max() <= 1.0 * ke0 * (1 + 1e-9)
+    fluid = r.snapshots[-1].extra["kind"] == 0
+    x = r.snapshots[-1].x[fluid]
+    assert np.all((x > np.asarray(scene.lower)) & (x < np.asarray(scene.upper)))
+
+
+def test_long_pulse_with_full_pressure_is_stopped_by_the_guard():
+    """The paper's formulation on the same lattice (h/s = 4/3) blows up within 1000 steps."""
+    scene, st = _long_pulse(2e-3, background_pressure=False)
+    with pytest.raises(UnstableRunError, match="kinetic energy"):
+        solver.run(scene, st)
