@@ -18,7 +18,7 @@ import pytest
 from sphbench.errors import UnstableRunError
 from sphbench.methods import fdtd, kwave, pypde
 from sphbench.methods.sph import solver as sph
-from sphbench.scene import scene_from_dict
+from sph_helpers import box_scene
 from sphbench.settings import resolve
 
 L, DX = 0.02, 1e-3
@@ -27,14 +27,7 @@ FORCE = 3.0                  # dt = FORCE x the stated limit
 
 
 def pulse_box(dim, snaps, t_end):
-    return scene_from_dict({
-        "scene": {"name": "pulse-box", "dim": dim},
-        "domain": {"lower": [0.0] * dim, "upper": [L] * dim},
-        "medium": {"gamma": 1.4, "rho0": 1.0, "u0": 253300.0},
-        "initial": {"profile": "gaussian_pressure", "amplitude": 50.0,
-                    "center": [0.4 * L] * dim, "width": 0.15 * L},
-        "walls": {f"{a}_{e}": "rigid" for a in "xyz"[:dim] for e in ("lower", "upper")},
-        "time": {"end": t_end}, "record": {"snapshots": list(snaps)}})
+    return box_scene(dim, "rigid", length=L, t_end=t_end, snapshots=snaps)
 
 
 def _check_stopped_run(out_dir, err, first_t, cause):

@@ -38,7 +38,7 @@ import pytest
 from sphbench.errors import ConfigError
 from sphbench.methods import fdtd, kwave, pypde
 from sphbench.methods.sph import solver as sph
-from sphbench.scene import scene_from_dict
+from sph_helpers import box_scene
 from sphbench.settings import resolve
 
 README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
@@ -52,23 +52,13 @@ SPH_ENERGY_TOL = 1e-9
 
 
 def pulse_box(dim, snaps=(0.0, T_END / 2, T_END)):
-    return scene_from_dict({
-        "scene": {"name": "pulse-box", "dim": dim},
-        "domain": {"lower": [0.0] * dim, "upper": [L] * dim},
-        "medium": {"gamma": 1.4, "rho0": 1.0, "u0": 253300.0},
-        "initial": {"profile": "gaussian_pressure", "amplitude": 50.0,
-                    "center": [0.4 * L] * dim, "width": 0.15 * L},
-        "walls": {f"{a}_{e}": "rigid" for a in "xyz"[:dim] for e in ("lower", "upper")},
-        "time": {"end": T_END}, "record": {"snapshots": list(snaps)}})
+    return box_scene(dim, "rigid", length=L, t_end=T_END, snapshots=snaps)
 
 
 # method -> (base settings, limit(scene, settings) from the method's own exports)
 def _sph_base(dim):
     # background subtraction in both dimensions, so that only the time step is under test:
-    # 2-D full pressure on a square lattice is unstable at h/s = 1.3 (test_sph_stability.py),
-    # and a gaussian_pressure start under the full pressure is not the intended acoustic
-    # state (uniform masses on a uniform lattice with a raised density: the p0 / rho^2 term
-    # then pushes particles the wrong way, the 1-D pulse does not split; see the report)
+    # 2-D full pressure on a square lattice is unstable at h/s = 1.3 (test_sph_stability.py)
     return {"spacing": DX, "h": 1.3 * DX, "guard_interval": 10, "background_pressure": True}
 
 
