@@ -51,6 +51,11 @@ SCHEMAS = {
         Option("mass", "number", None, "particle mass [kg]; default rho0 * spacing^dim",
                positive=True, optional=True),
         Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
+        Option("disorder", "number", 0.0, "random displacement of the fluid particles from the "
+               "lattice, as a fraction of the spacing (uniform in +-disorder per axis; < 0.5)",
+               nonneg=True),
+        Option("disorder_seed", "int", 0, "seed of that displacement (runs are reproducible)",
+               nonneg=True),
     ),
     "fdtd": (
         Option("dx", "number", doc="grid spacing [m]", positive=True),

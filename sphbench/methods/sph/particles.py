@@ -51,6 +51,8 @@ def build_particles(scene, settings, terms):
         keep = outside.sum(axis=1) != 1
         x, kind = x[keep], kind[keep]
 
+    if settings.get("disorder", 0.0) > 0:
+        x = _disorder(x, kind, scene, s, settings["disorder"], settings["disorder_seed"])
     med = scene.medium
     v, p_gauge = scene.initial.fields(x, scene)
     v[kind == FIXED] = 0.0
@@ -64,3 +66,17 @@ def build_particles(scene, settings, terms):
     # gradient into the full-pressure momentum equation (no effect at uniform density)
     m = mass * rho / med.rho0
     return Particles(x=x, v=v, rho=rho, u=u, m=m, kind=kind, x_init=x.copy())
+
+
+def _disorder(x, kind, scene, s, amount, seed):
+    """Fluid particles moved by a seeded uniform displacement in +-amount * s per axis, kept
+    a twentieth of a spacing inside the walls; fixed particles stay on the lattice."""
+    rng = np.random.default_rng(seed)
+    x = x.copy()
+    fluid = kind == FLUID
+    x[fluid] += rng.uniform(-amount * s, amount * s, (int(fluid.sum()), x.shape[1]))
+    lo, hi = np.asarray(scene.lower), np.asarray(scene.upper)
+    for a in range(scene.dim):
+        if scene.wall(a, "lower") != "periodic":
+            x[fluid, a] = np.clip(x[fluid, a], lo[a] + 0.05 * s, hi[a] - 0.05 * s)
+    return x

@@ -61,6 +61,9 @@ def check(scene, settings):
         if scene.wall(a, "lower") == "periodic" and L < 2 * radius:
             raise ConfigError(src, "sph.h", h, f"periodic axis {'xyz'[a]} of length {L} m must "
                               f"be at least twice the kernel support ({radius:.4g} m)")
+    if settings["disorder"] >= 0.5:
+        raise ConfigError(src, "sph.disorder", settings["disorder"],
+                          "must be in [0, 0.5): a larger displacement can swap neighbours")
     terms = select_terms(scene, settings)
     if terms.fixed_layers and settings["fixed_layers"] * s < radius * (1 - 1e-9):
         need = math.ceil(radius / s - 1e-9)
