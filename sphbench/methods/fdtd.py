@@ -191,9 +191,6 @@ def _energy(q, n, kinds, dim, inv2k, half_rho, cell):
     Returns (E, all finite, storage index of the first non-finite node, or of the node with
     the largest energy density).
     """
-    e2 = q.shape[1]
-    e1 = q.shape[2]
-    e0 = q.shape[3]
     lo = np.zeros(3, np.int64)
     hi = np.ones(3, np.int64)
     for a in range(dim):
