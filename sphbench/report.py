@@ -75,3 +75,11 @@ def save_figure(fig, path, dpi=150):
 def read_table(path):
     """Read back a results CSV written by `write_table`."""
     return pd.read_csv(path)
+
+
+def failed_cases_lines(table):
+    """Markdown lines listing the cases that did not finish (empty when all did)."""
+    failed = table[table.status != "ok"]
+    if failed.empty:
+        return []
+    return ["## Failed cases", "", markdown_table(failed[["series", "status", "message"]]), ""]

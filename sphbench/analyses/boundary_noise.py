@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 
 from .. import metrics  # noqa: E402
 from ..methods import exact  # noqa: E402
-from ..report import markdown_table, save_figure, write_table, write_text  # noqa: E402
+from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 
 NOISE = ("plateau_rms", "cross_p_rms", "transverse_rms", "plateau_error")
 
@@ -156,8 +156,5 @@ def report(study, table, results, out_dir):
         "![plane y = 0](fig8_plane.png)", "", "![noise](noise_vs_time.png)", "",
         markdown_table(summary), "",
     ]
-    failed = table[table.status != "ok"]
-    if not failed.empty:
-        lines += ["## Failed cases", "", markdown_table(failed[["series", "status", "message"]]),
-                  ""]
+    lines += failed_cases_lines(table)
     write_text(out_dir / "report.md", "\n".join(lines))

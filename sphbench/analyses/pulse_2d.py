@@ -25,9 +25,9 @@ from scipy.optimize import minimize_scalar  # noqa: E402
 
 from .. import metrics  # noqa: E402
 from ..methods import exact  # noqa: E402
-from ..report import markdown_table, save_figure, write_table, write_text  # noqa: E402
+from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 from ..sampling import sample_pressure  # noqa: E402
-from .smoothing_length import paper_claims  # noqa: E402
+from ..claims import paper_claims  # noqa: E402
 
 COMMON_N = 94                 # the paper's fluid lattice: 94 x 94 cell centres
 TARGETS = (0.10, 0.03, 0.01)  # relative L2 errors whose cost the report gives
@@ -293,8 +293,5 @@ def report(study, table, results, out_dir):
         "## All cases", "", markdown_table(ok[[c for c in cols if c in ok.columns]]), "",
         "Per-snapshot errors: [errors.md](errors.md).", "",
     ]
-    failed = table[table.status != "ok"]
-    if not failed.empty:
-        lines += ["## Failed cases", "", markdown_table(failed[["series", "status", "message"]]),
-                  ""]
+    lines += failed_cases_lines(table)
     write_text(out_dir / "report.md", "\n".join(lines))

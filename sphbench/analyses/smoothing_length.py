@@ -20,8 +20,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .. import dispersion, metrics  # noqa: E402
+from ..claims import paper_claims  # noqa: E402
 from ..methods import exact  # noqa: E402
-from ..report import markdown_table, save_figure, write_table, write_text  # noqa: E402
+from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 
 FULL, BG = "sph-full-pressure", "sph-background-subtracted"
 PROFILE_H = (1.0e-3, 1.5e-3, 3.8e-3)     # the paper's Fig. 4
@@ -81,12 +82,14 @@ def case_metrics(case, result, study):
 
 # ---------------------------------------------------------------- figures
 def _find(table, results, series, h=None):
+    """(row, Result) of the first finished case of `series` (at smoothing length h), or
+    (None, None)."""
     rows = table[(table.series == series) & (table.status == "ok")]
     if h is not None:
         rows = rows[np.isclose(rows["h_mm"], h * 1e3, rtol=0, atol=1e-9)]
     if rows.empty:
-        return None
-    return results.get(rows.iloc[0]["key"])
+        return None, None
+    return rows.iloc[0], results.get(rows.iloc[0]["key"])
 
 
 def _exact_curve(scene, t, n=2001):
@@ -102,7 +105,7 @@ def figure_profiles(study, table, results, out_dir):
         xe, pe = _exact_curve(scene, scene.t_end)
         ax.plot(xe * 1e3, pe, "k-", lw=1.2, label="exact (Eq. 17)")
         for series, style in ((FULL, "C0o-"), (BG, "C1s--")):
-            res = _find(table, results, series, h)
+            _, res = _find(table, results, series, h)
             if res is not None:
                 _, x, p = _profile(res, scene)
                 ax.plot(x * 1e3, p, style, ms=2.5, lw=0.8, label=series)
@@ -155,10 +158,9 @@ def figure_sph_vs_fdtd(study, table, results, out_dir):
     for ax, (series, h, title) in zip(axes, ((FULL, 1.0e-3, "SPH, h = s = 1 mm"),
                                              ("fdtd", None, "FDTD (MacCormack), dx = 1 mm"))):
         ax.plot(xe * 1e3, pe, "k-", lw=1.2, label="exact")
-        res = _find(table, results, series, h)
+        row, res = _find(table, results, series, h)
         if res is not None:
             _, x, p = _profile(res, scene)
-            row = table[table.key == _key_of(table, results, res)].iloc[0]
             ax.plot(x * 1e3, p, "C0o-", ms=2.5, lw=0.8,
                     label=f"{title}\nrel. L2 error {row.l2_rel_error:.3f}")
         ax.set_title(title)
@@ -169,13 +171,6 @@ def figure_sph_vs_fdtd(study, table, results, out_dir):
     fig.suptitle(f"Same resolution, t = {scene.t_end * 1e3:.2f} ms (paper Fig. 6)")
     fig.tight_layout()
     save_figure(fig, out_dir / "fig6_sph_vs_fdtd.png")
-
-
-def _key_of(table, results, res):
-    for k, v in results.items():
-        if v is res:
-            return k
-    return None
 
 
 # ---------------------------------------------------------------- claims
@@ -259,14 +254,6 @@ def with_claim_texts(df):
     return df.drop(columns="id")
 
 
-def paper_claims():
-    """The paper's claims by id, from references/ (their words, section and figure)."""
-    import tomllib
-    from pathlib import Path
-    path = Path(__file__).resolve().parents[2] / "references" / "hahn-negrut-2010-claims.toml"
-    return {c["id"]: c for c in tomllib.loads(path.read_text())["claim"]}
-
-
 def summary(table):
     """Bullet lines: per series, the worst and typical errors beside the typical cost."""
     out = []
@@ -339,8 +326,5 @@ def report(study, table, results, out_dir):
         "## All cases (accuracy beside cost)", "",
         markdown_table(view), "",
     ]
-    failed = table[table.status != "ok"]
-    if not failed.empty:
-        lines += ["## Failed cases", "", markdown_table(failed[["series", "status", "message"]]),
-                  ""]
+    lines += failed_cases_lines(table)
     write_text(out_dir / "report.md", "\n".join(lines))
