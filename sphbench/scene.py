@@ -3,6 +3,19 @@
 A scene says the domain, the medium, the initial state, the sources (pistons), the wall on
 each side, the end time and what to record. Method settings (resolution, kernel, time step)
 live apart, in `sphbench.settings`.
+
+Several media: an optional array of tables `[[media]]` puts another ideal gas over an
+axis-aligned box of the domain (keys `lower`, `upper`, `rho0`, `u0`, optional `name`). Every
+medium shares the `[medium]` gamma (the SPH equation of state has one gamma) and must be in
+pressure equilibrium with it: (gamma - 1) rho0 u0 equal to the `[medium]` p0 within 1e-9
+relative. Boxes may not overlap; a point belongs to a box when lower <= x < upper on every
+axis, and a box face that lies on a domain face reaches beyond it (wall ghosts and fixed
+layers there take the box's medium). Everywhere else is `[medium]`. `Scene.medium_properties`
+gives rho0, u0, c, Z = rho0 c and K = rho0 c^2 at any points.
+
+Profile "plane_pulse": a Gaussian plane wave travelling along one axis, p = A exp(-((x_a -
+center) / width)^2), v_a = direction p / Z(x) (keys `axis` (default "x"), `center` (the
+coordinate along that axis), `width`, `amplitude` [Pa], `direction` = 1 or -1 (default 1)).
 """
 from __future__ import annotations
 
@@ -18,7 +31,9 @@ from .errors import ConfigError
 
 AXES = "xyz"
 WALL_TYPES = ("rigid", "piston", "periodic")
-PROFILES = ("rest", "gaussian_velocity", "gaussian_pressure", "standing_mode")
+PROFILES = ("rest", "gaussian_velocity", "gaussian_pressure", "standing_mode",
+            "plane_pulse")
+P0_MATCH = 1e-9        # relative p0 mismatch allowed between media
 HISTORIES = ("step", "sine")
 
 
@@ -45,6 +60,15 @@ class Medium:
     def impedance(self):
         """rho0 c = gamma p0 / c."""
         return self.rho0 * self.c
+
+
+@dataclass(frozen=True)
+class Region:
+    """A box [lower, upper) of the domain filled with another medium ([[media]])."""
+    lower: tuple
+    upper: tuple
+    medium: Medium
+    name: str = ""
 
 
 @dataclass(frozen=True)
@@ -111,6 +135,11 @@ class Initial:
             for a in range(dim):
                 k = prm["mode"][a] * np.pi / scene.length[a]
                 p = p * np.cos(k * (x[:, a] - scene.lower[a]))
+        elif self.profile == "plane_pulse":
+            a = prm["axis"]
+            p = prm["amplitude"] * np.exp(-((x[:, a] - prm["center"]) / prm["width"]) ** 2)
+            # v = p / Z of the local medium: a simple wave in that medium
+            v[:, a] = prm["direction"] * p / scene.medium_properties(x)["Z"]
         return v, p
 
 
@@ -142,6 +171,7 @@ class Scene:
     lines: tuple
     source: str = "<scene>"
     raw: dict = field(default_factory=dict, compare=False, repr=False)
+    media: tuple = ()          # Region, ... ([[media]]); [medium] fills the rest
 
     @property
     def length(self):
@@ -168,7 +198,45 @@ class Scene:
             eff.append("periodic")
         if self.initial.profile != "rest":
             eff.append("initial_disturbance")
+        if self.media:
+            eff.append("several_media")
         return tuple(eff)
+
+    @property
+    def all_media(self):
+        """[medium] first, then each [[media]] entry's: index k of `medium_index`."""
+        return (self.medium,) + tuple(r.medium for r in self.media)
+
+    @property
+    def c_max(self):
+        """Largest sound speed over the media (what explicit time steps are limited by)."""
+        return max(m.c for m in self.all_media)
+
+    def medium_index(self, x):
+        """Index into `all_media` at points x (N, dim) (1-D: also (N,)): 0 = [medium],
+        k = media[k - 1]."""
+        x = np.asarray(x, dtype=float).reshape(-1, self.dim)
+        idx = np.zeros(len(x), dtype=np.int64)
+        for k, reg in enumerate(self.media, start=1):
+            inside = np.ones(len(x), dtype=bool)
+            for a in range(self.dim):
+                # a face on the domain face reaches beyond it (ghosts, fixed layers)
+                lo = -np.inf if reg.lower[a] <= self.lower[a] else reg.lower[a]
+                hi = np.inf if reg.upper[a] >= self.upper[a] else reg.upper[a]
+                inside &= (x[:, a] >= lo) & (x[:, a] < hi)
+            idx[inside] = k
+        return idx
+
+    def medium_properties(self, x):
+        """Per-point rho0, u0, gamma, c, Z = rho0 c and K = rho0 c^2 (dict of (N,) arrays)."""
+        idx = self.medium_index(x)
+        out = {}
+        for key in ("rho0", "u0", "gamma", "c", "impedance"):
+            table = np.array([getattr(m, key) for m in self.all_media])
+            out[key] = table[idx]
+        out["Z"] = out.pop("impedance")
+        out["K"] = out["rho0"] * out["c"] ** 2
+        return out
 
 
 def load_scene(path):
@@ -205,6 +273,7 @@ def scene_from_dict(data, source="<scene>"):
                     rho0=med.number("rho0", positive=True),
                     u0=med.number("u0", positive=True))
     med.finish()
+    media = _read_media(root, source, dim, lower, upper, medium)
 
     ini = root.table("initial")
     profile = ini.string("profile", choices=PROFILES)
@@ -223,6 +292,14 @@ def scene_from_dict(data, source="<scene>"):
             ini.fail("mode", mode, f"must be a list of {dim} integers >= 0")
         params["mode"] = tuple(mode)
         params["amplitude"] = ini.number("amplitude")
+    elif profile == "plane_pulse":
+        params["axis"] = AXES.index(ini.string("axis", "x", choices=AXES[:dim]))
+        params["center"] = ini.number("center")
+        params["width"] = ini.number("width", positive=True)
+        params["amplitude"] = ini.number("amplitude")
+        params["direction"] = ini.number("direction", 1, integer=True)
+        if params["direction"] not in (1, -1):
+            ini.fail("direction", params["direction"], "must be 1 (towards +axis) or -1")
     ini.finish()
 
     wt = root.table("walls")
@@ -293,4 +370,41 @@ def scene_from_dict(data, source="<scene>"):
     return Scene(name=name, description=description, dim=dim, lower=lower, upper=upper,
                  medium=medium, initial=Initial(profile, params), walls=walls,
                  pistons=tuple(pistons), t_end=t_end, snapshots=snaps, probes=probes,
-                 lines=tuple(lines), source=source, raw=data)
+                 lines=tuple(lines), source=source, raw=data, media=media)
+
+
+def _read_media(root, source, dim, lower, upper, medium):
+    """The [[media]] boxes: inside the domain, not overlapping, same gamma, same p0."""
+    raw = root.raw("media", [])
+    if not isinstance(raw, list):
+        root.fail("media", raw, "must be an array of tables ([[media]])")
+    regions = []
+    for i, item in enumerate(raw):
+        t = Table(item, source, f"media[{i}].")
+        name = t.string("name", f"media[{i}]")
+        lo, hi = t.vector("lower", dim), t.vector("upper", dim)
+        for a in range(dim):
+            if not lower[a] <= lo[a] < hi[a] <= upper[a]:
+                t.fail("upper" if lo[a] < hi[a] else "lower", list(hi if lo[a] < hi[a] else lo),
+                       f"the box {list(lo)} .. {list(hi)} must have lower < upper and lie "
+                       f"inside the domain {list(lower)} .. {list(upper)}")
+        if t.has("gamma"):
+            t.raw("gamma")
+            if t.data["gamma"] != medium.gamma:
+                t.fail("gamma", t.data["gamma"], f"every medium shares [medium] gamma = "
+                       f"{medium.gamma} (the SPH equation of state has one gamma); leave it out")
+        m = Medium(gamma=medium.gamma, rho0=t.number("rho0", positive=True),
+                   u0=t.number("u0", positive=True))
+        t.finish()
+        mismatch = abs(m.p0 - medium.p0) / medium.p0
+        if mismatch > P0_MATCH:
+            t.fail("u0", m.u0, f"the media must be in pressure equilibrium: (gamma - 1) rho0 u0 "
+                   f"= {m.p0:.10g} Pa differs from the [medium] p0 = {medium.p0:.10g} Pa by "
+                   f"{mismatch:.3g} relative (allowed {P0_MATCH:g}); with rho0 = {m.rho0:g} "
+                   f"use u0 = {medium.p0 / ((medium.gamma - 1.0) * m.rho0):.10g}")
+        for j, other in enumerate(regions):
+            if all(max(lo[a], other.lower[a]) < min(hi[a], other.upper[a]) for a in range(dim)):
+                t.fail("lower", list(lo), f"the box overlaps media[{j}] "
+                       f"({list(other.lower)} .. {list(other.upper)}); boxes may not overlap")
+        regions.append(Region(lo, hi, m, name))
+    return tuple(regions)

@@ -97,3 +97,34 @@ def piston_shock_pressure(x, t, scene):
     xi = _piston_xi(_points(x, scene)[:, 0], scene, piston)
     out = np.where(xi < st.S * tau, st.dp, 0.0)
     return np.where(xi < piston.v0 * tau, np.nan, out)
+
+
+def shock_errors(scene, h, result, t_mid=None):
+    """Relative errors of a run against the exact shock: front position at the end, front speed
+    between t_mid (default half the run) and the end, plateau pressure (between 3 h behind the
+    piston face and 10 h behind the front), and the energy gained against the piston's work
+    p2 u_p t (1-D, unit area). Fronts are where p - p0 crosses half the exact jump."""
+    from . import metrics
+    S, p2, _, _ = piston_shock(scene)
+    dp, v0 = p2 - scene.medium.p0, scene.pistons[0].v0
+    t_end = scene.t_end
+    if t_mid is None:      # the recorded time nearest the middle of the run
+        earlier = [t for t in scene.snapshots if 0 < t < t_end]
+        if not earlier:
+            raise ValueError(f"{scene.source}: the shock speed needs a snapshot before "
+                             f"time.end = {t_end}")
+        t_mid = min(earlier, key=lambda t: abs(t - 0.5 * t_end))
+    xs = {}
+    for t in (t_mid, t_end):
+        snap = result.snapshot_at(t)
+        xs[t] = metrics.front_position(snap.x, snap.p, level=0.5 * dp)
+    snap = result.snapshot_at(t_end)
+    x = snap.x[:, 0]
+    plateau = (x > v0 * t_end + 3 * h) & (x < xs[t_end] - 10 * h)
+    diag = result.diagnostics
+    work = p2 * v0 * t_end
+    return {"position": xs[t_end] / t_end / S - 1,
+            "speed": (xs[t_end] - xs[t_mid]) / (t_end - t_mid) / S - 1,
+            "plateau": float(snap.p[plateau].mean() / dp - 1) if plateau.any() else math.nan,
+            "work": (diag.total_energy.iloc[-1] - diag.total_energy.iloc[0]) / work - 1,
+            "plateau_particles": int(plateau.sum())}

@@ -14,6 +14,7 @@ A study file (TOML, usually studies/<name>.toml):
     settings = { spacing = 1.0e-3, h = 1.0e-3 }          # optional, method settings
     sweep = { h = { start = 1.0e-3, stop = 5.0e-3, num = 41 } }   # optional
     scene_set = { "time.end" = 4.0e-3 }                  # optional, scene overrides
+    scene = "scenes/other.toml"        # optional: this series' scene instead of the study's
 
 A sweep entry is a list of values (`h = [1e-3, 2e-3]`) or a range `{ start, stop, num }` with
 optional `scale = "linear" | "log"`; range values are rounded to 12 significant digits, so
@@ -181,6 +182,14 @@ def _parse_series(i, item, src, scene, scene_data, scene_path):
     t = Table(item, src, f"series[{i}].")
     label = t.string("label")
     method = t.string("method", choices=methods.names())
+    own_scene = t.string("scene", None)
+    if own_scene is not None:
+        # A per-series scene (one study over several scenes, e.g. convergence in 1-D, 2-D, 3-D).
+        scene_path = Path(src).parent / own_scene
+        if not scene_path.is_file():
+            t.fail("scene", own_scene, f"scene file {scene_path} does not exist")
+        scene_data = _read_toml(scene_path, "scene file")
+        scene = scene_from_dict(copy.deepcopy(scene_data), str(scene_path))
     settings = t.raw("settings", {})
     if not isinstance(settings, dict):
         t.fail("settings", settings, "must be a table of method settings, e.g. { h = 1.0e-3 }")
@@ -525,7 +534,11 @@ def run_study(path, reports_dir="reports", cache_dir=None, progress=True, only=N
 
     The table's `attrs` hold report_dir, results_csv and the counts ran / cached / failed.
     With `only`, the table and report cover just those series (and overwrite the full report).
+    A study file with a [benchmark] table (studies/scaling.toml) goes to sphbench.scaling.
     """
+    from . import scaling
+    if scaling.is_benchmark_study(path):
+        return scaling.run_study(path, reports_dir, cache_dir, progress, only, retry_failed)
     study = select(load_study(path), only)
     analysis = _analysis_for(study)
     outcomes = run_cases(study.cases, cache_dir, progress, retry_failed)

@@ -8,9 +8,10 @@ purpose (after a change that is meant to alter results):
 
     SPHBENCH_UPDATE_REFERENCES=1 python -m pytest tests/test_regression.py
 
-Studies: smoothing-length-reduced (§3.2, 1-D piston, 17 cases) and pulse-2d-reduced (§3.1,
+Studies: smoothing-length-reduced (§3.2, 1-D piston, 17 cases), pulse-2d-reduced (§3.1,
 2-D pulse at 47 x 47: SPH with fixed layers, full and background-subtracted pressure, SPH with
-mirror walls, FDTD, exact).
+mirror walls, FDTD, exact) and boundary-noise-reduced (§3.3, the tube at 10 mm: every wall
+treatment, FDTD, exact).
 
 Independent of the stored numbers, the full-pressure Eq. 18 errors must follow the linear
 dispersion relation of the lattice (sphbench.dispersion) where it is large.
@@ -26,6 +27,7 @@ from sphbench.study import run_study
 
 ROOT = Path(__file__).resolve().parents[1]
 PULSE_TIMES = ("0.053ms", "0.100ms", "0.200ms", "0.400ms")
+NOISE_TIMES = ("1.00ms", "2.00ms", "3.00ms", "4.00ms")
 STUDIES = {
     "smoothing-length-reduced": {"wave_speed_rel_error": 0.003, "p_high_rel_error": 0.003,
                                  "front_speed_rel_error": 0.003, "l2_rel_error": 0.005,
@@ -33,6 +35,10 @@ STUDIES = {
     "pulse-2d-reduced": {"wave_speed_rel_error": 0.002,
                          **{f"rel_l2@{t}": 0.01 for t in PULSE_TIMES},
                          **{f"rel_linf@{t}": 0.02 for t in PULSE_TIMES}},
+    # errors relative to the plateau rho0 c v0: 0.01 is one percent of it
+    "boundary-noise-reduced": {"plateau_error_before": 0.005, "plateau_error_after": 0.01,
+                               **{f"plateau_rms@{t}": 0.01 for t in NOISE_TIMES},
+                               "cross_p_rms@4.00ms": 0.01, "plateau_rms_growth_per_ms": 0.005},
 }
 
 
@@ -92,6 +98,30 @@ def _check_bounds(table, name):
             assert abs(row[m] - ref["value"]) <= ref["tol"], (
                 f"{cid}: {m} = {row[m]:.5g}, stored {ref['value']:.5g} +- {ref['tol']}")
     assert seen == set(stored)
+
+
+@pytest.fixture(scope="module")
+def noise_table(tmp_path_factory):
+    return _run(tmp_path_factory, "boundary-noise-reduced")
+
+
+def test_boundary_noise_within_stored_bounds(noise_table):
+    _check_bounds(noise_table, "boundary-noise-reduced")
+
+
+def test_boundary_noise_ranks_the_treatments(noise_table):
+    """Independent of the stored numbers: mirror walls (with images in edges and corners) and
+    Adami walls keep the plateau within 1 % before and after the reflection; leaving the
+    corners empty loses the plateau; Monaghan's repulsive force puts it several percent low;
+    the exact solution has no noise."""
+    row = {r.series: r for _, r in noise_table.iterrows()}
+    for good in ("sph-mirror", "sph-adami", "sph-mirror-fixed-corners"):
+        assert abs(row[good].plateau_error_before) < 0.01
+        assert abs(row[good].plateau_error_after) < 0.01
+    assert row["sph-mirror-no-corners"].plateau_error_after < -0.5
+    assert row["sph-repulsive"].plateau_error_before < -0.03
+    ex = row["exact"]
+    assert ex.plateau_error_after == 0 and ex["plateau_rms@4.00ms"] == 0
 
 
 def test_smoothing_length_errors_within_stored_bounds(table):

@@ -26,13 +26,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphbench import metrics as M
 from sphbench.errors import ConfigError
 from sphbench.methods import exact
 from sphbench.methods.sph import solver
 from sphbench.scene import load_scene, scene_from_dict
 from sphbench.settings import resolve
-from sphbench.shock import piston_shock, piston_shock_pressure, shock_position, shock_state
+from sphbench.shock import (piston_shock, piston_shock_pressure, shock_errors, shock_position,
+                            shock_state)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = {v: ROOT / "studies" / "scenes" / f"piston-shock-{v}.toml" for v in (20, 60)}
@@ -153,23 +153,9 @@ def shock_run(request):
 
 
 def _errors(sc, settings, res):
-    S, p2, rho2, u2 = piston_shock(sc)
-    dp, v0, h = p2 - sc.medium.p0, sc.pistons[0].v0, settings["h"]
-    xs = {}
-    for t in (T_MID, sc.t_end):
-        snap = res.snapshot_at(t)
-        xs[t] = M.front_position(snap.x, snap.p, level=0.5 * dp)
-    snap = res.snapshot_at(sc.t_end)
-    x = snap.x[:, 0]
-    plateau = (x > v0 * sc.t_end + 3 * h) & (x < xs[sc.t_end] - 10 * h)
     diag = res.diagnostics
     assert diag.t.iloc[-1] == pytest.approx(sc.t_end)
-    work = p2 * v0 * sc.t_end                    # piston work per unit area, A = 1 in 1-D
-    return {"position": xs[sc.t_end] / sc.t_end / S - 1,
-            "speed": (xs[sc.t_end] - xs[T_MID]) / (sc.t_end - T_MID) / S - 1,
-            "plateau": snap.p[plateau].mean() / dp - 1,
-            "work": (diag.total_energy.iloc[-1] - diag.total_energy.iloc[0]) / work - 1,
-            "plateau_particles": int(plateau.sum())}
+    return shock_errors(sc, settings["h"], res, T_MID)
 
 
 def test_sph_reproduces_the_shock(shock_run):

@@ -109,3 +109,43 @@ def test_compiled_rhs_matches_numpy(dim, kernel, av, bg):
         assert scale > 0
         assert np.max(np.abs(g - r)) <= 1e-12 * scale
         assert np.max(np.abs(gp - r)) <= 1e-12 * scale
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_corrected_rhs_matches_numpy(dim):
+    """Corrected SPH (kernel-gradient correction) against the dense numpy form, on a jittered
+    lattice with ghosts; and its moment matrices make the gradient of a linear field exact."""
+    from sphbench.methods.sph.reference import correction_numpy
+    kernel = "cubic_spline"
+    n = {1: 60, 2: 144, 3: 343}[dim]
+    x, v, rho, p, m = _random_set(dim, n, seed=dim + 17)
+    h, gamma, p0 = 1.4e-3, 1.4, 101320.0
+    c = np.sqrt(gamma * p / rho)
+    n_active = n - n // 5
+    active = np.arange(n) < n_active
+    terms = Terms(dim=dim, kernel=kernel, background_pressure=True, gradient_correction=True)
+    rhs = make_rhs(dim, K.kernel_id(kernel), False, True, True)
+    got = pair_rates(rhs.serial, x, v, rho, p, m, n_active, h=h, kappa=K.support(kernel),
+                     sig=K.sigma(kernel, dim), p0=p0, gamma=gamma, alpha=0.0, beta=0.0,
+                     eta2=0.01, terms=terms)[:3]
+    ref = rhs_numpy(x, v, rho, p, c, m, active, kernel=kernel, h=h, p0=p0, alpha=0.0,
+                    beta=0.0, eta2=0.01, background_pressure=True, gradient_correction=True)
+    plain = rhs_numpy(x, v, rho, p, c, m, active, kernel=kernel, h=h, p0=p0, alpha=0.0,
+                      beta=0.0, eta2=0.01, background_pressure=True)
+    for g, r, q in zip(got, ref, plain):
+        scale = np.max(np.abs(r))
+        assert np.max(np.abs(g - r)) <= 1e-11 * scale
+        assert np.max(np.abs(q - r)) > 1e-3 * scale      # the correction does change the rates
+    # sum_j V_j (f_j - f_i) L_i grad_i W_ij = grad f for linear f, at every active particle
+    L = correction_numpy(x, rho, m, active, kernel=kernel, h=h)
+    dx = x[:, None, :] - x[None, :, :]
+    r = np.sqrt(np.sum(dx**2, axis=-1))
+    np.fill_diagonal(r, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gr = np.where(np.isfinite(r), K.dWdr(kernel, np.where(np.isfinite(r), r, 0.0), h, dim)
+                      / r, 0.0)
+    grad = np.einsum("iab,ijb->ija", L, gr[:, :, None] * dx)
+    a = np.arange(1, dim + 1) * 1e3
+    f = x @ a
+    est = np.einsum("j,ij,ija->ia", m / rho, f[None, :] - f[:, None], grad)
+    assert np.max(np.abs(est[active] - a)) <= 1e-9 * np.max(np.abs(a))

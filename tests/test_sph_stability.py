@@ -82,3 +82,25 @@ def test_long_pulse_with_full_pressure_is_stopped_by_the_guard():
     scene, st = _long_pulse(2e-3, background_pressure=False)
     with pytest.raises(UnstableRunError, match="kinetic energy"):
         solver.run(scene, st)
+
+
+def test_blow_up_between_guard_checks_is_diagnosed(monkeypatch):
+    """A position that goes non-finite between two guard checks (here made so at step 50, the
+    guard every 1000) is noticed by the next evaluation's neighbour-list test: the run stops
+    with the guard's diagnosis and the step, not with an error from the cell sort."""
+    scene, st = _long_pulse(2e-4, background_pressure=True)
+    st = {**st, "guard_interval": 1000}
+    calls = {"n": 0}
+    drift = solver.drift
+
+    def failing_drift(x, v, dt, movable):
+        drift(x, v, dt, movable)
+        calls["n"] += 1
+        if calls["n"] == 50:
+            x[7, 0] = np.nan
+    monkeypatch.setattr(solver, "drift", failing_drift)
+    with pytest.raises(UnstableRunError, match="non-finite position") as err:
+        solver.run(scene, st)
+    # the step the position broke (the warm-up's drift is the first call), not the next check
+    import re
+    assert int(re.search(r"unstable at step (\d+)", str(err.value)).group(1)) == calls["n"] - 1

@@ -74,7 +74,7 @@ def _settings(**kw):
 
 @pytest.mark.parametrize("kw,key,fragment", [
     ({"kernel": "gauss"}, "sph.kernel", "allowed: cubic_spline, quintic_spline, wendland_c2"),
-    ({"boundary": "magic"}, "sph.boundary", "allowed: fixed_layers, mirror"),
+    ({"boundary": "magic"}, "sph.boundary", "allowed: adami, fixed_layers, mirror"),
     ({"h": -1e-3}, "sph.h", "> 0"),
     ({"hh": 1.0}, "sph.hh", "unknown setting"),
     ({"alpha": "big"}, "sph.alpha", "finite number"),

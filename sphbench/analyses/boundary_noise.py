@@ -9,6 +9,7 @@ The plateau level error is reported before the reflection at the far end and aft
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import matplotlib
 
@@ -53,7 +54,10 @@ def case_metrics(case, result, study):
     st = case.settings
     res = st.get("spacing") or st.get("dx") or 0.0
     margin = 3.0 * (st.get("h") or res)
-    out = {"treatment": st.get("boundary", case.method), "resolution_m": res}
+    treatment = st.get("boundary", case.method)
+    if st.get("gradient_correction"):
+        treatment += "+csph"
+    out = {"scene": scene.name, "dim": scene.dim, "treatment": treatment, "resolution_m": res}
     reflect = scene.length[0] / med.c
     before = [t for t in scene.snapshots if t < reflect]
     for t in scene.snapshots:
@@ -72,15 +76,20 @@ def case_metrics(case, result, study):
     return out
 
 
-def _scene(study):
-    """The scene as the cases ran it (series may override the file's snapshot times)."""
-    return study.cases[0].scene if study.cases else study.scene
+def _scenes(study, table):
+    """(scene as its cases ran it, rows of its cases), per scene of the study, in file order
+    (series may override a scene's snapshot times, or bring their own scene)."""
+    out = []
+    for name in dict.fromkeys(c.scene.name for c in study.cases):
+        scene = next(c.scene for c in study.cases if c.scene.name == name)
+        rows = table[table["scene"] == name] if "scene" in table else table.iloc[:0]
+        out.append((scene, rows))
+    return out
 
 
-def figure_plane(study, table, results, out_dir):
+def figure_plane(scene, table, results, out_path):
     """Fig. 8 analogue: pressure on the lattice plane nearest y = 0 (particles / nodes within
-    half a spacing of it)."""
-    scene = _scene(study)
+    half a spacing of it); in 2-D the whole channel."""
     ok = table[(table.status == "ok") & (table.method != "exact")]
     plateau = scene.medium.impedance * scene.pistons[0].v0
     nrow, ncol = len(ok), len(scene.snapshots)
@@ -91,23 +100,26 @@ def figure_plane(study, table, results, out_dir):
         res = results[row.key]
         for c, t in enumerate(scene.snapshots):
             x, p, _ = _fluid(res.snapshot_at(t))
-            # the lattice plane nearest y = 0 (a plane at y = 0 may fall between two rows)
-            y_row = x[np.argmin(np.abs(x[:, 1])), 1]
-            sel = np.abs(x[:, 1] - y_row) < 0.5 * row.resolution_m
-            sc = ax[r, c].scatter(x[sel, 0], x[sel, 2], c=p[sel] / plateau, s=3, cmap="viridis",
-                                  vmin=-0.5, vmax=2.5)
+            if scene.dim == 3:
+                # the lattice plane nearest y = 0 (a plane at y = 0 may fall between two rows)
+                y_row = x[np.argmin(np.abs(x[:, 1])), 1]
+                sel = np.abs(x[:, 1] - y_row) < 0.5 * row.resolution_m
+            else:
+                sel = np.ones(len(x), dtype=bool)
+            sc = ax[r, c].scatter(x[sel, 0], x[sel, scene.dim - 1], c=p[sel] / plateau, s=3,
+                                  cmap="viridis", vmin=-0.5, vmax=2.5)
             if r == 0:
                 ax[r, c].set_title(f"{t * 1e3:.2f} ms", fontsize=8)
-        ax[r, 0].set_ylabel(f"{row.series}\nz [m]", fontsize=7)
+        ax[r, 0].set_ylabel(f"{row.series}\n{'yz'[scene.dim - 2]} [m]", fontsize=7)
     for c in range(ncol):
         ax[-1, c].set_xlabel("x [m]")
     fig.colorbar(sc, ax=ax, shrink=0.7, label="(p - p0) / (rho0 c v0) [-]")
-    fig.suptitle("Pressure on the lattice plane nearest y = 0 (paper Fig. 8)")
-    save_figure(fig, out_dir / "fig8_plane.png")
+    fig.suptitle(f"{scene.name}: pressure on the lattice plane nearest y = 0 (paper Fig. 8)"
+                 if scene.dim == 3 else f"{scene.name}: pressure in the channel")
+    save_figure(fig, out_path)
 
 
-def figure_noise(study, table, out_dir):
-    scene = _scene(study)
+def figure_noise(scene, table, out_path):
     t = np.asarray(scene.snapshots) * 1e3
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     for _, row in table[(table.status == "ok") & (table.method != "exact")].iterrows():
@@ -122,39 +134,50 @@ def figure_noise(study, table, out_dir):
         a.grid(alpha=0.3, which="both")
     ax[0].axvline(1e3 * scene.length[0] / scene.medium.c, color="grey", ls=":", lw=0.8)
     ax[1].legend(fontsize=7)
-    fig.suptitle("Boundary noise against time (reflection at the far end: dotted)")
+    fig.suptitle(f"{scene.name}: boundary noise against time (reflection at the far end: "
+                 "dotted)")
     fig.tight_layout()
-    save_figure(fig, out_dir / "noise_vs_time.png")
+    save_figure(fig, out_path)
 
 
 def report(study, table, results, out_dir):
     out_dir.mkdir(parents=True, exist_ok=True)
-    scene = _scene(study)
+    groups = _scenes(study, table)
     ok = table[table.status == "ok"]
-    cols = (["series", "treatment", "resolution_m", "plateau_error_before",
+    times = sorted({t for scene, _ in groups for t in scene.snapshots})
+    cols = (["scene", "series", "treatment", "resolution_m", "plateau_error_before",
              "plateau_error_after"]
-            + [f"plateau_rms@{_tag(t)}" for t in scene.snapshots]
+            + [f"plateau_rms@{_tag(t)}" for t in times]
             + ["plateau_rms_growth_per_ms", "cross_p_rms_growth_per_ms",
                "transverse_rms_growth_per_ms", "wall_time_s", "steps", "dof"])
     summary = ok[[c for c in cols if c in ok.columns]]
     write_table(summary, out_dir / "noise")
-    if not ok.empty:
-        figure_plane(study, table, results, out_dir)
-        figure_noise(study, table, out_dir)
-    reflect = scene.length[0] / scene.medium.c
     lines = [
         f"# {study.name}: boundary noise in the piston-driven tube (Hahn & Negrut 2010, §3.3)",
-        "", f"Scene `{study.scene_path.name}`: {scene.description}. The front reaches the far "
-        f"end at {reflect * 1e3:.2f} ms; snapshots at "
-        f"{', '.join(f'{t * 1e3:.2f}' for t in scene.snapshots)} ms.", "",
-        "Noise measures (zero for the exact plane wave), relative to the plateau rho0 c v0 (or "
-        "v0 for velocity), over the fluid away from the exact fronts (3 h or 3 dx): "
+        "", "Noise measures (zero for the exact plane wave), relative to the plateau rho0 c v0 "
+        "(or v0 for velocity), over the fluid away from the exact fronts (3 h or 3 dx): "
         "plateau_rms = RMS of p - p_exact; cross_p_rms = RMS over slabs one spacing thick of the "
         "spread of p within the slab; transverse_rms = RMS of the velocity across the axis; "
         "plateau_error = mean of p - p_exact where the exact pressure is non-zero. Growth rates "
-        "are least-squares slopes over the snapshots.", "",
-        "![plane y = 0](fig8_plane.png)", "", "![noise](noise_vs_time.png)", "",
-        markdown_table(summary), "",
-    ]
+        "are least-squares slopes over the snapshots. Treatment `+csph`: with the kernel-"
+        "gradient correction (sph.gradient_correction).", ""]
+    for scene, rows in groups:
+        good = rows[rows.status == "ok"]
+        reflect = scene.length[0] / scene.medium.c
+        lines += [f"## {scene.name}", "", f"{scene.description} (`{Path(scene.source).name}`). "
+                  f"The front reaches the far end at {reflect * 1e3:.2f} ms; snapshots at "
+                  f"{', '.join(f'{t * 1e3:.2f}' for t in scene.snapshots)} ms.", ""]
+        if not good.empty:
+            plane = out_dir / (f"fig8_plane_{scene.name}.png" if len(groups) > 1
+                               else "fig8_plane.png")
+            noise = out_dir / (f"noise_vs_time_{scene.name}.png" if len(groups) > 1
+                               else "noise_vs_time.png")
+            if scene.dim >= 2:
+                figure_plane(scene, rows, results, plane)
+                lines += [f"![plane]({plane.name})", ""]
+            figure_noise(scene, rows, noise)
+            lines += [f"![noise]({noise.name})", ""]
+        lines += [markdown_table(summary[summary["scene"] == scene.name]
+                                 if "scene" in summary else summary), ""]
     lines += failed_cases_lines(table)
     write_text(out_dir / "report.md", "\n".join(lines))

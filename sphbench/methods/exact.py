@@ -14,6 +14,8 @@ gauge pressure p - p0 and Z = rho0 c = gamma p0 / c the impedance.
   `sphbench.methods.modal`, converged in the number of modes (chosen automatically from the
   coefficients' spectral decay; see that module), with the velocity's vortical part kept.
 * A gas at rest without pistons stays at rest.
+* A plane pulse (profile "plane_pulse") crossing into one [[media]] box: reflected and
+  transmitted pulses, `sphbench.interface` (no wave-speed override there).
 
 Every function takes an optional wave-speed override `c` (default: the medium's) so that the
 paper's c = 388 m/s can be reproduced; the impedance is then rho0 * c.
@@ -26,6 +28,7 @@ import time
 import numpy as np
 import pandas as pd
 
+from .. import interface
 from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from . import modal
@@ -41,9 +44,13 @@ def _fail(scene, key, value, why):
 
 
 def kind(scene):
-    """'piston', 'standing_mode', 'box_modal' or 'rest'; ConfigError if there is no exact
-    solution for this scene."""
+    """'piston', 'standing_mode', 'box_modal', 'rest' or 'interface' (a plane pulse crossing
+    into one [[media]] box: sphbench.interface); ConfigError if there is no exact solution
+    for this scene."""
     prof = scene.initial.profile
+    if scene.media:
+        interface.geometry(scene)        # ConfigError naming the key that rules it out
+        return "interface"
     if scene.pistons:
         walls = [p.wall for p in scene.pistons]
         if len(scene.pistons) > 1:
@@ -208,6 +215,8 @@ def modal_solution(scene, c=None):
 def pressure(scene, x, t, c=None):
     """Exact gauge pressure (N,) at points x (N, dim) and time t; ConfigError if none exists."""
     which = kind(scene)
+    if which == "interface":
+        return interface.pressure(scene, x, t)
     if which == "piston":
         return piston_pressure(x, t, scene, c)
     if which == "standing_mode":
@@ -220,6 +229,8 @@ def pressure(scene, x, t, c=None):
 def velocity(scene, x, t, c=None):
     """Exact velocity (N, dim) at points x and time t."""
     which = kind(scene)
+    if which == "interface":
+        return interface.velocity(scene, x, t)
     if which == "piston":
         return piston_velocity(x, t, scene, c)
     if which == "standing_mode":
@@ -238,6 +249,8 @@ def energy(scene, t, c=None):
     """
     which = kind(scene)
     c = _speed(scene, c)
+    if which == "interface":
+        return interface.energy(scene)
     if which == "piston":
         raise ConfigError(scene.source, "sources", [p.wall for p in scene.pistons],
                           "the energy function is for closed boxes (no pistons)")
@@ -252,7 +265,9 @@ def energy(scene, t, c=None):
 
 def check(scene, settings):
     """Raise the ConfigError of `kind` before any work if the scene has no exact solution."""
-    kind(scene)
+    if kind(scene) == "interface" and settings.get("c") is not None:
+        raise ConfigError(scene.source, "exact.c", settings["c"], "a wave-speed override is "
+                          "not allowed with [[media]]: each medium has its own speed")
 
 
 def grid_axes(scene, spacing=None):
@@ -291,6 +306,8 @@ def pressure_history(scene, point, times, c=None):
     """Exact gauge pressure at one point over many times (T,)."""
     times = np.asarray(times, dtype=float)
     which = kind(scene)
+    if which == "interface":
+        return interface.pressure(scene, np.asarray(point, float).reshape(1, -1), times)
     if which == "piston":
         c = _speed(scene, c)
         piston, length = _piston_setup(scene)

@@ -24,6 +24,16 @@ above these values: per step 3e-4 at 1.1x and 3e-3 at 1.2x the limit in 2-D and 
 1-D at 1.02x grows 8 % per step. Mirror walls damp these modes (a rigid 2-D box survives 1.2x
 for 30000 steps), but the limit enforced is the wall-free one.
 
+Several media (scene [[media]]): the same scheme with node-wise K = rho0 c^2 and 1 / rho0 (the
+`_v*` kernels; a one-medium scene runs the scalar kernels, unchanged). Each node takes the
+average over its dual cell (`node_media`): rho0 the mean, K the harmonic mean, so a node on an
+interface has rho0 = (rho1 + rho2) / 2 -- the mass of its cell, which makes the central
+difference of the one-sided pressure gradients consistent there. Ghost coefficients mirror
+(or wrap) like the state. The time step follows the fastest medium (c = max c; no fdtd.c
+override). Measured on studies/scenes/two-media-z*.toml (tests/test_media.py): R and T to
+4e-5 (Z2/Z1 = 2) and 5e-3 (10, 5 nodes per transmitted width) at dx = w/50, converging at
+second order or faster.
+
 Arrays: the state is one float64 array q[field, z, y, x] (fields p, v_x, v_y, v_z, as many as
 the dimension needs), storage axes reversed so that x is the contiguous one; unused axes have
 length 1, used ones carry a ghost layer on each side (extended index = node index + 1).
@@ -232,10 +242,144 @@ def kernel_step(q, lp, lv, o, n, kinds, dim, v_now, v_next):
     return q
 
 
+# --------------------------------------------------------------- several media ([[media]])
+# The same scheme with node-wise coefficients kx = K / dx (K = rho0 c^2) and rx = 1 / (rho0
+# dx), arrays [z, y, x] over the storage extent (ghosts too). Separate kernels, so that a
+# scene with one medium runs the scalar code above unchanged.
+
+@numba.njit(cache=True)
+def _vstage1(src, base, out, a, b, h, kx, rx, o, lo, hi):
+    for i in range(lo[0], hi[0]):
+        dv = src[1, 0, 0, i + o] - src[1, 0, 0, i + o - 1]
+        dp = src[0, 0, 0, i + o] - src[0, 0, 0, i + o - 1]
+        out[0, 0, 0, i] = a * base[0, 0, 0, i] + b * (src[0, 0, 0, i] - h * kx[0, 0, i] * dv)
+        out[1, 0, 0, i] = a * base[1, 0, 0, i] + b * (src[1, 0, 0, i] - h * rx[0, 0, i] * dp)
+
+
+@numba.njit(cache=True)
+def _vstage2(src, base, out, a, b, h, kx, rx, o, lo, hi):
+    for j in range(lo[1], hi[1]):
+        for i in range(lo[0], hi[0]):
+            dvx = src[1, 0, j, i + o] - src[1, 0, j, i + o - 1]
+            dvy = src[2, 0, j + o, i] - src[2, 0, j + o - 1, i]
+            dpx = src[0, 0, j, i + o] - src[0, 0, j, i + o - 1]
+            dpy = src[0, 0, j + o, i] - src[0, 0, j + o - 1, i]
+            lp, lv = h * kx[0, j, i], h * rx[0, j, i]
+            out[0, 0, j, i] = a * base[0, 0, j, i] + b * (src[0, 0, j, i] - lp * (dvx + dvy))
+            out[1, 0, j, i] = a * base[1, 0, j, i] + b * (src[1, 0, j, i] - lv * dpx)
+            out[2, 0, j, i] = a * base[2, 0, j, i] + b * (src[2, 0, j, i] - lv * dpy)
+
+
+@numba.njit(cache=True)
+def _vstage3(src, base, out, a, b, h, kx, rx, o, lo, hi):
+    for k in range(lo[2], hi[2]):
+        for j in range(lo[1], hi[1]):
+            for i in range(lo[0], hi[0]):
+                dvx = src[1, k, j, i + o] - src[1, k, j, i + o - 1]
+                dvy = src[2, k, j + o, i] - src[2, k, j + o - 1, i]
+                dvz = src[3, k + o, j, i] - src[3, k + o - 1, j, i]
+                dpx = src[0, k, j, i + o] - src[0, k, j, i + o - 1]
+                dpy = src[0, k, j + o, i] - src[0, k, j + o - 1, i]
+                dpz = src[0, k + o, j, i] - src[0, k + o - 1, j, i]
+                lp, lv = h * kx[k, j, i], h * rx[k, j, i]
+                out[0, k, j, i] = a * base[0, k, j, i] + b * (src[0, k, j, i]
+                                                              - lp * (dvx + dvy + dvz))
+                out[1, k, j, i] = a * base[1, k, j, i] + b * (src[1, k, j, i] - lv * dpx)
+                out[2, k, j, i] = a * base[2, k, j, i] + b * (src[2, k, j, i] - lv * dpy)
+                out[3, k, j, i] = a * base[3, k, j, i] + b * (src[3, k, j, i] - lv * dpz)
+
+
+@numba.njit(cache=True)
+def _vstage(src, base, out, a, b, h, kx, rx, o, lo, hi, dim):
+    if dim == 1:
+        _vstage1(src, base, out, a, b, h, kx, rx, o, lo, hi)
+    elif dim == 2:
+        _vstage2(src, base, out, a, b, h, kx, rx, o, lo, hi)
+    else:
+        _vstage3(src, base, out, a, b, h, kx, rx, o, lo, hi)
+
+
+@numba.njit(cache=True)
+def _vstep(q, qs, h, kx, rx, o, n, kinds, dim, v_now, v_next):
+    """`_step` with node-wise coefficients."""
+    lo = np.zeros(3, np.int64)
+    hi = np.ones(3, np.int64)
+    for a in range(dim):
+        lo[a] = 1 - o
+        hi[a] = n[a] + 2 - o
+    _fill_ghosts(q, v_now, kinds, n, dim)
+    _vstage(q, q, qs, 0.0, 1.0, h, kx, rx, o, lo, hi, dim)
+    for a in range(dim):
+        lo[a] = 1
+        hi[a] = n[a] + 1
+    _vstage(qs, q, q, 0.5, 0.5, h, kx, rx, 1 - o, lo, hi, dim)
+    _hold_walls(q, v_next, kinds, n, dim)
+
+
+@numba.njit(cache=True)
+def _vadvance(q, qs, nsteps, first, h, kx, rx, n, kinds, dim, wall_v, pidx, pw, probes):
+    """`_advance` with node-wise coefficients."""
+    for s in range(nsteps):
+        o = 1 - (first + s) % 2
+        _vstep(q, qs, h, kx, rx, o, n, kinds, dim, wall_v[s], wall_v[s + 1])
+        for k in range(pidx.shape[0]):
+            acc = 0.0
+            for c in range(pidx.shape[1]):
+                acc += pw[k, c] * q[0, pidx[k, c, 0], pidx[k, c, 1], pidx[k, c, 2]]
+            probes[s, k] = acc
+
+
+@numba.njit(cache=True)
+def _venergy(q, n, kinds, dim, inv2k, half_rho, cell):
+    """`_energy` with node-wise 1 / (2 K) and rho0 / 2 (arrays [z, y, x], storage extent)."""
+    lo = np.zeros(3, np.int64)
+    hi = np.ones(3, np.int64)
+    for a in range(dim):
+        lo[a] = 1
+        hi[a] = n[a] + 1
+    total = 0.0
+    finite = True
+    worst = np.zeros(3, np.int64)
+    worst_e = -1.0
+    for k in range(lo[2], hi[2]):
+        for j in range(lo[1], hi[1]):
+            for i in range(lo[0], hi[0]):
+                e = q[0, k, j, i] ** 2 * inv2k[k, j, i]
+                for f in range(1, q.shape[0]):
+                    e += half_rho[k, j, i] * q[f, k, j, i] ** 2
+                wgt = 1.0
+                idx = (i, j, k)
+                for a in range(dim):
+                    if kinds[a] != PERIODIC and (idx[a] == 1 or idx[a] == n[a]):
+                        wgt *= 0.5
+                if not np.isfinite(e):
+                    if finite:
+                        worst[0], worst[1], worst[2] = k, j, i
+                    finite = False
+                elif finite and e > worst_e:
+                    worst_e = e
+                    worst[0], worst[1], worst[2] = k, j, i
+                total += wgt * e
+    return total * cell, finite, worst
+
+
+def kernel_vstep(q, lp, lv, o, n, kinds, dim, v_now, v_next):
+    """One step of the node-wise kernel on a copy of q; lp = dt K / dx and lv = dt / (rho0 dx)
+    arrays [z, y, x] of the storage extent (as `reference_step` takes them)."""
+    q = np.array(q, dtype=np.float64, copy=True)
+    pad = [1] * (3 - dim)
+    _vstep(q, np.zeros_like(q), 1.0, np.ascontiguousarray(lp, np.float64),
+           np.ascontiguousarray(lv, np.float64), int(o),
+           np.array(list(n)[:dim] + pad, np.int64), np.array(list(kinds)[:dim] + pad, np.int64),
+           dim, np.asarray(v_now, np.float64), np.asarray(v_next, np.float64))
+    return q
+
+
 # =========================================================================== numpy reference
 
 def reference_step(q, lp, lv, o, n, kinds, dim, v_now, v_next):
-    """One step in plain numpy (same algorithm as `_step`); returns the new state."""
+    """One step in plain numpy (same algorithm as `_step`); returns the new state. lp, lv:
+    scalars, or arrays [z, y, x] of the storage extent (node-wise, as `_vstep`)."""
     q = q.copy()
     _np_fill(q, v_now, kinds, n, dim)
     qs = np.zeros_like(q)
@@ -273,6 +417,8 @@ def _np_stage(src, base, out, a, b, lp, lv, o, ranges, dim):
         return tuple(sl[1:])
 
     here = region()
+    if np.ndim(lp):                     # node-wise coefficients (several media)
+        lp, lv = lp[here], lv[here]
     div = np.zeros_like(src[0][here])
     for ax in range(dim):
         plus, minus = region(ax, o), region(ax, o - 1)
@@ -425,6 +571,8 @@ def _check_dt(dim, dx, dt, c, source):
 
 
 def _speed(scene, settings):
+    if scene.media:            # the time step follows the fastest medium (no override)
+        return float(scene.c_max)
     return float(settings.get("c") or scene.medium.c)
 
 
@@ -440,6 +588,9 @@ def check(scene, settings):
     """Raise ConfigError (naming fdtd.dx / fdtd.dt) before any work."""
     source = scene.source or "<settings>"
     make_grid(scene.lower, scene.upper, settings["dx"], scene.walls, source)
+    if scene.media and settings.get("c") is not None:
+        raise ConfigError(source, "fdtd.c", settings["c"], "a wave-speed override is not "
+                          "allowed with [[media]]: each medium has its own speed")
     _check_dt(scene.dim, settings["dx"], _time_step(scene, settings), _speed(scene, settings),
               source)
 
@@ -548,6 +699,39 @@ class _Walls:
                             * (t + c * t * t / (2.0 * self.lengths))))
 
 
+MEDIA_SUBSAMPLES = 4     # samples per axis of each node's dual cell
+
+
+def node_media(grid, media):
+    """Node-wise (rho0, K) in 'ij' order, averaged over each node's dual cell [x - dx/2,
+    x + dx/2]^d (MEDIA_SUBSAMPLES^d midpoint samples of media(points) -> (rho0, K)): rho0 as
+    the mean (the cell's mass: momentum), K as the harmonic mean (the cell's compliance). A node
+    on an interface thus gets rho0 = (rho1 + rho2) / 2, which makes the central difference of
+    the one-sided pressure gradients consistent there ((p_x^- + p_x^+) / 2 = -rho0 v_t)."""
+    pts = grid.points()
+    m = MEDIA_SUBSAMPLES
+    frac = (np.arange(m) + 0.5) / m - 0.5
+    rho, compliance = np.zeros(len(pts)), np.zeros(len(pts))
+    for off in np.stack(np.meshgrid(*[frac] * grid.dim, indexing="ij"), -1).reshape(-1, grid.dim):
+        r, k = media(pts + off * grid.dx)
+        rho += np.asarray(r, float)
+        compliance += 1.0 / np.asarray(k, float)
+    count = m ** grid.dim
+    return rho / count, count / compliance
+
+
+def _np_fill_coefficient(arr, kinds, n, dim):
+    """Ghost layers of a coefficient array [z, y, x]: the mirror node's (rigid and piston
+    walls, as the state's mirror images) or the wrapped node's (periodic)."""
+    for a in range(dim):
+        w = np.moveaxis(arr, 2 - a, 0)
+        m = n[a]
+        if kinds[a] == PERIODIC:
+            w[0], w[m + 1] = w[m], w[1]
+        else:
+            w[0], w[m + 1] = w[2], w[m - 1]
+
+
 class _State:
     """The storage arrays of one run and the kernels' fixed arguments."""
 
@@ -568,7 +752,35 @@ class _State:
         else:
             self.pidx, self.pw = np.zeros((0, 1, 3), np.int64), np.zeros((0, 1))
 
+    kx = None                # node-wise coefficients, set by `set_media` (several media)
+
+    def set_media(self, media):
+        """Node-wise K / dx and 1 / (rho0 dx) from media(points) -> (rho0, K) (see
+        `node_media`); returns the seconds spent compiling the node-wise kernels."""
+        grid, shape = self.grid, self.q.shape[1:]
+        rho, bulk = node_media(grid, media)
+        self.kx, self.rx = np.zeros(shape), np.zeros(shape)
+        grid.from_nodes(bulk / grid.dx, self.kx)
+        grid.from_nodes(1.0 / (rho * grid.dx), self.rx)
+        self.inv2k, self.half_rho = np.zeros(shape), np.zeros(shape)
+        grid.from_nodes(0.5 / bulk, self.inv2k)
+        grid.from_nodes(0.5 * rho, self.half_rho)
+        for arr in (self.kx, self.rx, self.inv2k, self.half_rho):
+            _np_fill_coefficient(arr, self.kinds, self.n, self.dim)
+        self.z_max = float(np.max(np.sqrt(rho * bulk)))
+        self.c_nodes_max = float(np.max(np.sqrt(bulk / rho)))
+        start = time.perf_counter()
+        _vadvance(self.q.copy(), self.qs.copy(), 0, 0, 0.0, self.kx, self.rx, self.n,
+                  self.kinds, self.dim, np.zeros((1, 6)), self.pidx, self.pw,
+                  np.zeros((0, len(self.pidx))))
+        _venergy(self.q, self.n, self.kinds, self.dim, self.inv2k, self.half_rho, 1.0)
+        return time.perf_counter() - start
+
     def advance(self, steps, first, h, wall_v, probes_out):
+        if self.kx is not None:
+            _vadvance(self.q, self.qs, steps, first, h, self.kx, self.rx, self.n, self.kinds,
+                      self.dim, wall_v, self.pidx, self.pw, probes_out)
+            return
         lp, lv = self.rho0 * self.c ** 2 * h / self.grid.dx, h / (self.rho0 * self.grid.dx)
         _advance(self.q, self.qs, steps, first, lp, lv, self.n, self.kinds, self.dim, wall_v,
                  self.pidx, self.pw, probes_out)
@@ -578,6 +790,9 @@ class _State:
 
     def energy(self):
         """(E, finite, worst storage index)."""
+        if self.kx is not None:
+            return _venergy(self.q, self.n, self.kinds, self.dim, self.inv2k, self.half_rho,
+                            self.grid.dx ** self.dim)
         return _energy(self.q, self.n, self.kinds, self.dim, 0.5 / (self.rho0 * self.c ** 2),
                        0.5 * self.rho0, self.grid.dx ** self.dim)
 
@@ -593,7 +808,7 @@ class _State:
 
 def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init=None,
           p_init=None, times=(), probes=(), guard_interval=100, on_output=None,
-          progress=False, source="<solve>"):
+          progress=False, source="<solve>", media=None):
     """Run the scheme from t = 0 through every time in `times` (sorted, the last one ends it).
 
     walls: {'x_lower': 'rigid' | 'piston' | 'periodic', ...}; piston_velocity_fns:
@@ -603,11 +818,18 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
     CFL limit is not enforced here (see `check`); the runtime guard stops a diverging run.
     on_output(t, p, v) is called at each output time. Returns a `Solution`; a guard stop
     raises FDTDUnstableError (an UnstableRunError) carrying the partial Solution.
+    media: None (c, rho0 everywhere) or media(points (N, dim)) -> (rho0 (N,), K = rho0 c^2
+    (N,)): node-wise coefficients (`node_media`); c should then be the largest speed (the
+    guard's message reports c dt / dx with it).
     """
     compile_s = warm_up()
     grid, kinds = make_grid(lower, upper, dx, walls, source)
     wall = _Walls(walls, dict(piston_velocity_fns or {}), lower, upper, source)
     st = _State(grid, kinds, v_init, p_init, probes, c, rho0)
+    z_bound = rho0 * c
+    if media is not None:
+        compile_s += st.set_media(media)
+        z_bound = st.z_max
     segs = _segments([float(t) for t in times], dt)
     total = sum(m for _, _, m, _ in segs)
     sol = Solution(grid, probe_t=np.zeros(total + 1),
@@ -639,7 +861,7 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
             sol.probe_t[step + 1:step + 1 + chunk] = t_lev[1:]
             step += chunk
             e, finite, worst = st.energy()
-            injected = wall.work_bound(t_lev[-1], rho0 * c, c)
+            injected = wall.work_bound(t_lev[-1], z_bound, c)
             diag.append((float(t_lev[-1]), step, e, injected))
             ref = max(e0, injected)
             if not finite or e > GROWTH_LIMIT * max(ref, 1e-300):
@@ -710,10 +932,15 @@ def run(scene, settings, out_dir=None, progress=False):
         writer.snapshot(snap)
 
     fns = {p.wall: p.velocity for p in scene.pistons}
+    media = None
+    if scene.media:
+        def media(pts):
+            prop = scene.medium_properties(pts)
+            return prop["rho0"], prop["K"]
     try:
         sol = solve(scene.lower, scene.upper, dx, dt, c, scene.medium.rho0, scene.walls, fns,
                     v_init, p_init, times, scene.probes, settings.get("guard_interval", 100),
-                    on_output, progress, scene.source)
+                    on_output, progress, scene.source, media=media)
     except FDTDUnstableError as err:
         _fill_result(result, err.partial)
         writer.finish(result, status="unstable", message=str(err))

@@ -234,6 +234,9 @@ def time_grid(scene, dt_max):
 
 def check(scene, settings):
     """Raise ConfigError (naming the key) before any work; imports nothing heavy."""
+    if scene.media:     # k-Wave has heterogeneous media, but this adapter passes one medium
+        raise ConfigError(scene.source, "media", len(scene.media),
+                          "the kwave adapter simulates one medium; use fdtd or sph")
     _rigid_axes(scene)
     _cells(scene, float(settings["dx"]))
     time_grid(scene, _dt_max(scene, settings))

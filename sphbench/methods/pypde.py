@@ -158,6 +158,9 @@ def _cells(scene, dx, source):
 def check(scene, settings):
     """Raise ConfigError (walls.<side>, pypde.dx, pypde.stepper, pypde.dt) before any work."""
     source = scene.source or "<settings>"
+    if scene.media:
+        raise ConfigError(source, "media", len(scene.media),
+                          "the pypde method simulates one medium; use fdtd or sph")
     _periodic_axes(scene, source)
     dx = float(settings["dx"])
     _cells(scene, dx, source)

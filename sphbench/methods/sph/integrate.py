@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 
 @nb.njit(cache=True)
@@ -36,3 +37,19 @@ def predict(v, rho, u, acc, drho, du, half, vp, rhop, up):
             vp[i, d] = v[i, d] + half * acc[i, d]
         rhop[i] = rho[i] + half * drho[i]
         up[i] = u[i] + half * du[i]
+
+
+@nb.njit(cache=True)
+def max_displacement(x, x0):
+    """Largest |x_i - x0_i| (the neighbour list's validity test, without temporaries)."""
+    n, dim = x.shape
+    most = 0.0
+    for i in range(n):
+        r2 = 0.0
+        for d in range(dim):
+            t = x[i, d] - x0[i, d]
+            r2 += t * t
+        if r2 != r2:           # a non-finite position: the caller must know
+            return np.nan
+        most = max(most, r2)
+    return most ** 0.5

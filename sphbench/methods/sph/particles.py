@@ -53,12 +53,18 @@ def build_particles(scene, settings, terms):
 
     if settings.get("disorder", 0.0) > 0:
         x = _disorder(x, kind, scene, s, settings["disorder"], settings["disorder_seed"])
+    if settings.get("relax_steps", 0) > 0:   # shift towards uniform volume, field off
+        from .relax import relax_positions
+        x = relax_positions(x, kind, scene, settings, terms)
     med = scene.medium
     v, p_gauge = scene.initial.fields(x, scene)
     v[kind == FIXED] = 0.0
     # isentropic start from the initial gauge pressure: p = p0 (rho/rho0)^gamma
     ratio = 1.0 + p_gauge / med.p0
-    rho = med.rho0 * ratio ** (1.0 / med.gamma)
+    # [[media]]: each particle starts at its medium's rho0 (all share p0 and gamma); the mass
+    # below then follows, m = rho s^dim
+    rho0 = scene.medium_properties(x)["rho0"] if scene.media else med.rho0
+    rho = rho0 * ratio ** (1.0 / med.gamma)
     u = med.p0 * ratio / ((med.gamma - 1.0) * rho)
     mass = settings["mass"] if settings["mass"] is not None else med.rho0 * s**dim
     # mass follows density on the lattice, so every particle's volume m / rho is the lattice

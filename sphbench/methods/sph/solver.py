@@ -1,10 +1,17 @@
 """SPH method: `check(scene, settings)` before any work, `run(scene, settings, out_dir)`.
 
-Time integration: kick-drift-kick leapfrog with one right-hand-side evaluation per step:
-  v, rho, u += dt/2 * F_n;  x += dt * v;  F_{n+1} = RHS(x, v + dt/2 a_n, ...);  v, rho, u +=
-  dt/2 * F_{n+1}.
-The right-hand side at n+1 needs velocities and densities at n+1, which are predicted with the
-old rates (the usual SPH leapfrog; Monaghan 2005, §7).
+Time integration, `sph.integrator`:
+- leapfrog (default): kick-drift-kick with one right-hand-side evaluation per step:
+    v, rho, u += dt/2 * F_n;  x += dt * v;  F_{n+1} = RHS(x, v + dt/2 a_n, ...);
+    v, rho, u += dt/2 * F_{n+1}.
+  The right-hand side at n+1 needs velocities and densities at n+1, which are predicted with
+  the old rates (the usual SPH leapfrog; Monaghan 2005, §7). For the acoustic oscillation
+  between velocity and density this is Heun's method: every mode grows by about
+  (omega dt)^4 / 8 per step, at any dt (tests/test_time_step_limits.py measures it).
+- verlet: velocity Verlet with density and energy as the positions of that oscillation:
+    v += dt/2 a_n;  x += dt v;  rho, u += dt * (drho, du)(x, v, rho + dt/2 drho_prev, ...);
+    a_{n+1} = acc(x, v, rho, u);  v += dt/2 a_{n+1}.
+  Two split passes per step (continuity + energy, then momentum); neutral for omega dt < 2.
 """
 from __future__ import annotations
 
@@ -18,11 +25,12 @@ from ...errors import ConfigError, UnstableRunError
 from ...kernels import kernel_id, sigma, support
 from ...result import Result, RunWriter, Snapshot
 from .particles import FIXED, FLUID, build_particles, lattice_counts
-from .integrate import drift, kick, predict
-from .rates import pair_rates
-from .rhs import PARALLEL_MIN, make_rhs, shepard_sample
+from .integrate import drift, kick, max_displacement, predict
+from .rates import PairList, pair_rates
+from .rhs import PARALLEL_MIN, make_rhs, sample_candidates, shepard_sample
 from .terms import select_terms
-from .walls import make_ghosts
+from .walls import ghost_codes, make_ghosts, wall_positions
+from . import wall_models
 
 CFL = 0.4          # dt <= CFL * h / (c + v_max): the limit `check` enforces
 H_OVER_S_MAX = 8.0
@@ -34,7 +42,10 @@ def stability_limit(scene, settings):
     vmax = max([abs(p.v0) for p in scene.pistons] + [0.0])
     if scene.initial.profile == "gaussian_velocity":
         vmax = max(vmax, max(abs(a) for a in scene.initial.params["amplitude"]))
-    return CFL * h / (scene.medium.c + vmax)
+    if scene.initial.profile == "plane_pulse":        # v = p / Z
+        vmax = max(vmax, abs(scene.initial.params["amplitude"])
+                   / min(m.impedance for m in scene.all_media))
+    return CFL * h / (scene.c_max + vmax)      # c_max: the fastest of the [[media]]
 
 
 def check(scene, settings):
@@ -55,7 +66,7 @@ def check(scene, settings):
     dt = settings["dt"]
     if dt is not None and dt > limit * (1 + 1e-12):
         raise ConfigError(src, "sph.dt", dt, f"must be <= the stability limit {limit:.4g} s "
-                          f"({CFL} h / (c + v_max), h = {h}, c = {scene.medium.c:.5g} m/s)")
+                          f"({CFL} h / (c + v_max), h = {h}, c = {scene.c_max:.5g} m/s)")
     radius = support(kern) * h
     for a, L in enumerate(scene.length):
         if scene.wall(a, "lower") == "periodic" and L < 2 * radius:
@@ -64,12 +75,32 @@ def check(scene, settings):
     if settings["disorder"] >= 0.5:
         raise ConfigError(src, "sph.disorder", settings["disorder"],
                           "must be in [0, 0.5): a larger displacement can swap neighbours")
+    if scene.media and not settings["background_pressure"]:
+        # the rest state is then no equilibrium: sum_j m_j (p0/rho_i^2 + p0/rho_j^2) grad W
+        # does not vanish at a density jump (the two-media-z2 scene stops at step 100)
+        raise ConfigError(src, "sph.background_pressure", False,
+                          "must be true with [[media]]: with the full pressure the momentum "
+                          "equation puts a force of order p0 (rho2/rho1 - 1) / h on the "
+                          "particles at rest beside a density jump")
+    if settings.get("relax_steps", 0) > 0:
+        from .relax import check as check_relax
+        check_relax(scene, settings)
     terms = select_terms(scene, settings)
     if terms.fixed_layers and settings["fixed_layers"] * s < radius * (1 - 1e-9):
         need = math.ceil(radius / s - 1e-9)
         raise ConfigError(src, "sph.fixed_layers", settings["fixed_layers"],
                           f"too few layers to fill the kernel support {radius:.4g} m: "
                           f"need >= {need} at spacing {s}")
+    wall_dt, d0, k = wall_models.repulsive_dt_limit(scene, settings)
+    if dt is not None and dt > wall_dt * (1 + 1e-12):
+        raise ConfigError(src, "sph.dt", dt, f"must be <= {wall_dt:.4g} s for the repulsive "
+                          f"walls: their force is a spring of stiffness {k:.4g} 1/s^2 at the "
+                          f"first row's distance {d0:.4g} m, and the leapfrog needs dt sqrt(k) "
+                          f"<= 2 (or lower sph.repulsive_D, or raise sph.repulsive_r0)")
+
+
+class _NotFinite(Exception):
+    """Positions went non-finite between two guard checks."""
 
 
 class _System:
@@ -85,7 +116,11 @@ class _System:
         self.sig = sigma(settings["kernel"], scene.dim)
         self.radius = self.kappa * self.h
         self.rhs = make_rhs(scene.dim, self.kid, self.terms.artificial_viscosity,
-                            self.terms.background_pressure)
+                            self.terms.background_pressure, self.terms.gradient_correction)
+        self.skin = settings["skin"]
+        self.plist, self.list_builds = None, 0
+        self._candidates = {}
+        self.plen = np.asarray(scene.length, dtype=float)
         self.gamma, self.p0 = scene.medium.gamma, scene.medium.p0
         self.fixed = self.parts.kind == FIXED
         self.fixed_idx = np.flatnonzero(self.fixed)
@@ -100,33 +135,88 @@ class _System:
             self.piston_fixed.append((pist, beyond))
         self.pairs = 0
         self.periodic_axes = [a for a in range(scene.dim) if scene.wall(a, "lower") == "periodic"]
+        # Adami walls: the fixed particles' state is extrapolated from the fluid at every
+        # evaluation (not integrated); lines and probes are sampled from the fluid only
+        self.adami = (wall_models.AdamiWalls(scene, self.parts, self.fixed, self.h, self.kappa,
+                                             self.sig, self.kid)
+                      if self.terms.adami_walls else None)
+        self.sample_m = np.where(self.fixed, 0.0, self.parts.m) if self.adami else self.parts.m
+        if self.terms.repulsive_walls:
+            self.repulsive = (settings["repulsive_r0"] * settings["spacing"],
+                              wall_models.repulsive_strength(settings, scene.medium))
 
     # ------------------------------------------------------------------ evaluation
     def pressure(self, rho, u):
         return (self.gamma - 1.0) * rho * u
 
-    def evaluate(self, x, v, rho, u, t):
-        """Rates (drho, acc, du) of the real particles at state (x, v, rho, u), time t."""
-        n = x.shape[0]
+    def evaluate(self, x, v, rho, u, t, part=0):
+        """Rates (drho, acc, du) of the real particles at state (x, v, rho, u), time t (part 1:
+        drho and du only, part 2: acc only; the others are zero)."""
         p = self.pressure(rho, u)
         m = self.parts.m
-        if self.has_ghosts:
-            gx, gv, gsrc = make_ghosts(x, v, self.scene, self.terms, self.radius, t, self.fixed)
-            idx = np.concatenate([np.arange(n), gsrc])
-            X, V = np.concatenate([x, gx]), np.concatenate([v, gv])
-            rho, p, m = rho[idx], p[idx], m[idx]
-        else:      # fixed layers only: no images to make or copy
-            idx, X, V = self.identity, x, v
+        if self.adami is not None:     # fixed particles only: no ghosts in the sums
+            rho, p, m, v = self.adami.fill(x, v, rho, p, m, self.identity, t)
+        if self.plist is None or not self._list_valid(x, t):
+            self._build_list(x, v, t)
         st = self.settings
-        drho, acc, du, pairs = pair_rates(
-            self.rhs, X, V, rho, p, m, n,
-            h=self.h, kappa=self.kappa, sig=self.sig, p0=self.p0, gamma=self.gamma,
-            alpha=st["alpha"], beta=st["beta"], eta2=st["eta2"], terms=self.terms)
+        wpos, wvel = self._wall_arrays(t)
+        drho, acc, du, pairs = self.plist.rates(
+            x, v, rho, p, m, sig=self.sig, p0=self.p0, gamma=self.gamma, alpha=st["alpha"],
+            beta=st["beta"], eta2=st["eta2"], wpos=wpos, wvel=wvel, plen=self.plen,
+            fixed=self.fixed, part=part)
         self.pairs += pairs
         if self.fixed_idx.size:
             acc[self.fixed_idx] = 0.0
-        self._last = (X, idx)    # sampled (probes, lines) before the next drift moves x
+            if self.adami is not None:     # the wall state is refilled, not integrated
+                drho[self.fixed_idx] = 0.0
+                du[self.fixed_idx] = 0.0
+        if self.terms.repulsive_walls and part != 1:
+            r0, D = self.repulsive
+            ax, xw, sg = wall_models.solid_planes(self.scene, t)
+            wall_models.repulsive_acc(x, ~self.fixed, ax, xw, sg, r0, D, acc)
+        # sampled (probes, lines) before the next drift moves x
+        self._last = self.plist.sorted_sources()
         return drho, acc, du
+
+    # ------------------------------------------------------------------ neighbour list
+    def _wall_arrays(self, t):
+        """Wall positions and normal velocities per axis, (dim, 2) each (lower, upper)."""
+        walls = wall_positions(self.scene, t)
+        dim = self.scene.dim
+        wpos, wvel = np.zeros((dim, 2)), np.zeros((dim, 2))
+        for a in range(dim):
+            for e, end in enumerate(("lower", "upper")):
+                wpos[a, e], wvel[a, e] = walls[(a, end)]
+        return wpos, wvel
+
+    def _build_list(self, x, v, t):
+        """A fresh pair list, ghosts included: those within the support plus the skin of a
+        wall, each remembered as (source, per-axis transform) so that later evaluations remake
+        them from the current state without a new search."""
+        n = x.shape[0]
+        reach = self.radius * (1.0 + self.skin)
+        if self.has_ghosts:
+            gx, gv, gsrc = make_ghosts(x, v, self.scene, self.terms, reach, t, self.fixed)
+            X = np.concatenate([x, gx])
+            src = np.concatenate([self.identity, gsrc])
+            code = np.concatenate([np.zeros((n, self.scene.dim), dtype=np.int8),
+                                   ghost_codes(x, gx, gsrc, self.scene, self.terms)])
+        else:
+            X, src, code = x, None, None
+        self.plist = PairList(self.rhs, self.h, self.kappa, self.skin).build(X, n, src, code)
+        self.x_built = x.copy()
+        self.walls_built = self._wall_arrays(t)[0]
+        self.list_builds += 1
+
+    def _list_valid(self, x, t):
+        """The list holds every pair within the support while no pair distance has shrunk by
+        more than the skin: each end moved at most half of it (ghosts also by twice a wall's
+        shift)."""
+        moved = max_displacement(x, self.x_built)
+        if not math.isfinite(moved):
+            raise _NotFinite()
+        shift = float(np.max(np.abs(self._wall_arrays(t)[0] - self.walls_built)))
+        return moved + 2.0 * shift < 0.5 * self.skin * self.radius
 
     def wrap_periodic(self, x):
         """Keep particles inside periodic boxes (the images are made from the box)."""
@@ -145,9 +235,17 @@ class _System:
     # ------------------------------------------------------------------ sampling
     def sample(self, points, field, rho):
         """Shepard interpolation of a per-particle field at points, over real + ghost particles."""
-        X, idx = self._last
-        return shepard_sample(np.ascontiguousarray(points, dtype=float), X, self.parts.m[idx],
-                              rho[idx], field[idx], self.h, self.kappa, self.sig, self.kid)
+        X, idx = self._last      # list order: positions and each one's source particle
+        points = np.ascontiguousarray(points, dtype=float)
+        # candidates within the support plus the skin hold while the list does (probes are
+        # sampled every step: a search over all particles would cost more than the physics)
+        key = (self.list_builds, points.shape, points.tobytes())
+        if self._candidates.get("key") != key:
+            self._candidates = {"key": key, "csr": sample_candidates(
+                points, X, self.radius * (1.0 + self.skin))}
+        cstart, cand = self._candidates["csr"]
+        return shepard_sample(points, X, idx, cstart, cand, self.sample_m, rho, field, self.h,
+                              self.kappa, self.sig, self.kid)
 
 
 def _snapshot(sysm, t, x, v, rho, u):
@@ -182,7 +280,12 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
                 " with full pressure (a square lattice under p0 can be unstable; try "
                 "sph.background_pressure=true)")
              + (f", wall treatment '{st['boundary']}'"
-                if sysm.terms.mirror_walls or sysm.terms.fixed_layers else ""))
+                if sysm.terms.mirror_walls or sysm.terms.fixed_layers
+                or sysm.terms.repulsive_walls else "")
+             + (f", a density jump of {_density_ratio(scene):.3g} between [[media]] (the "
+                "light particles beside heavy ones form a stiff mode: the rest state grows "
+                "from a jump of about 10 up, whatever dt; sphbench.methods.sph.spectrum)"
+                if scene.media else ""))
     for name, arr in (("position", x), ("velocity", v), ("density", rho), ("energy", u)):
         bad = ~np.isfinite(arr if arr.ndim == 1 else arr.sum(axis=1))
         if bad.any():
@@ -211,6 +314,11 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
     return None
 
 
+def _density_ratio(scene):
+    rho = [m.rho0 for m in scene.all_media]
+    return max(rho) / min(rho)
+
+
 def warmup(scene, settings, n_particles=0):
     """Compile (or load from numba's cache) every kernel a run of this configuration uses, by
     one evaluation of a tiny particle set through the same path (ghosts, cell sort, gather,
@@ -220,7 +328,8 @@ def warmup(scene, settings, n_particles=0):
     terms = select_terms(scene, settings)
     dim = scene.dim
     kern = settings["kernel"]
-    rhs = make_rhs(dim, kernel_id(kern), terms.artificial_viscosity, terms.background_pressure)
+    rhs = make_rhs(dim, kernel_id(kern), terms.artificial_viscosity, terms.background_pressure,
+                   terms.gradient_correction)
     lo, L = np.asarray(scene.lower), np.asarray(scene.length)
     x = lo + L * np.random.default_rng(0).random((8, dim))
     v = np.zeros_like(x)
@@ -233,11 +342,16 @@ def warmup(scene, settings, n_particles=0):
                    h=h, kappa=support(kern), sig=sigma(kern, dim), p0=scene.medium.p0,
                    gamma=scene.medium.gamma, alpha=settings["alpha"], beta=settings["beta"],
                    eta2=settings["eta2"], terms=terms, parallel=par)
-    shepard_sample(x[:1].copy(), X, ones, ones, ones, h, support(kern), 1.0, kernel_id(kern))
+    cstart, cand = sample_candidates(x[:1], X, support(kern) * h)
+    shepard_sample(x[:1].copy(), X, np.arange(len(X)), cstart, cand, ones, ones, ones, h,
+                   support(kern), 1.0, kernel_id(kern))
+    if terms.repulsive_walls or terms.adami_walls:
+        wall_models.warmup(dim, kernel_id(kern))
     z = np.zeros(len(x))
     kick(v, z, z.copy(), v.copy(), z.copy(), z.copy(), 0.0)
     predict(v, z, z, v, z, z, 0.0, v.copy(), z.copy(), z.copy())
     drift(x.copy(), v, 0.0, np.ones(len(x), dtype=np.bool_))
+    max_displacement(x, x)
     return time.perf_counter() - t0
 
 
@@ -256,7 +370,8 @@ def _schedule(scene, dt):
 def run(scene, settings, out_dir=None, progress=False):
     check(scene, settings)
     settings = dict(settings)
-    dt = settings["dt"] if settings["dt"] is not None else 0.5 * stability_limit(scene, settings)
+    dt = settings["dt"] if settings["dt"] is not None else 0.5 * min(
+        stability_limit(scene, settings), wall_models.repulsive_dt_limit(scene, settings)[0])
     settings["dt_used"] = dt
     sysm = _System(scene, settings)
     compile_time = warmup(scene, settings, sysm.parts.n)
@@ -288,10 +403,13 @@ def run(scene, settings, out_dir=None, progress=False):
     # the energy the scene puts in: initial kinetic + acoustic potential energy, piston motion
     med = scene.medium
     p_gauge0 = sysm.pressure(rho, u) - med.p0
+    # rho0 c^2 = gamma p0 is the same in every [[media]] box (shared gamma and p0)
     potential = np.sum(P.m / rho * p_gauge0**2) / (2 * med.rho0 * med.c**2)
     ke_scale = max(diag_rows[0]["kinetic_energy"] + potential,
                    0.5 * P.m.sum() * max([abs(p.v0) for p in scene.pistons] + [0.0]) ** 2,
-                   1e-300)
+                   # a scene at rest puts in nothing: allow round-off motion (speeds of 1e-8
+                   # of the sound speed), not the first rounding error
+                   1e-16 * float(np.sum(P.m * u)))
     # a linear run never holds more than a few times the energy put in; 100x is a blow-up
     ke_limit = 100.0 * ke_scale
     interval = settings["guard_interval"]
@@ -304,23 +422,47 @@ def run(scene, settings, out_dir=None, progress=False):
         bar = tqdm(total=total, desc=f"sph {scene.name}", unit="step", leave=False)
     movable = ~sysm.fixed
     vp, rhop, up = np.empty_like(v), np.empty_like(rho), np.empty_like(u)
+    verlet = settings["integrator"] == "verlet"
+    zero_acc, zero_n = np.zeros_like(v), np.zeros_like(rho)
     for stop, k, h_dt in schedule:
         for _ in range(k):
             half = 0.5 * h_dt
-            kick(v, rho, u, acc, drho, du, half)
+            if verlet:        # velocity only: rho and u move with the half-step velocity below
+                kick(v, rho, u, acc, zero_n, zero_n, half)
+            else:
+                kick(v, rho, u, acc, drho, du, half)
             drift(x, v, h_dt, movable)
             sysm.wrap_periodic(x)
             t += h_dt
             sysm.impose_walls(x, v, t)
-            predict(v, rho, u, acc, drho, du, half, vp, rhop, up)
-            drho, acc, du = sysm.evaluate(x, vp, rhop, up, t)
-            kick(v, rho, u, acc, drho, du, half)
-            sysm.impose_walls(x, v, t)
+            try:
+                if verlet:
+                    # density and energy are the positions of the acoustic oscillation: updated
+                    # with the half-step velocity, then the momentum rates at the new state
+                    predict(v, rho, u, zero_acc, drho, du, half, vp, rhop, up)
+                    drho, _, du = sysm.evaluate(x, v, rhop, up, t, part=1)
+                    kick(v, rho, u, zero_acc, drho, du, h_dt)
+                    _, acc, _ = sysm.evaluate(x, v, rho, u, t, part=2)
+                else:
+                    predict(v, rho, u, acc, drho, du, half, vp, rhop, up)
+                    drho, acc, du = sysm.evaluate(x, vp, rhop, up, t)
+                broken = False
+            except _NotFinite:    # between guard checks: diagnose now, not in the cell sort
+                broken = True
+            if not broken:
+                if verlet:
+                    kick(v, rho, u, acc, zero_n, zero_n, half)
+                else:
+                    kick(v, rho, u, acc, drho, du, half)
+                sysm.impose_walls(x, v, t)
             steps += 1
-            record_probes(t)
-            if steps % interval == 0 or steps == total:
+            if not broken:
+                record_probes(t)
+            if broken or steps % interval == 0 or steps == total:
                 diag_rows.append(_diagnostics(sysm, t, x, v, rho, u))
                 why = _guard(sysm, steps, t, x, v, rho, u, ke_limit)
+                if broken and why is None:
+                    why = "non-finite positions or velocities"
                 if why is not None:
                     msg = f"SPH run unstable at step {steps} (t = {t:.6g} s): {why}"
                     result.probes = pd.DataFrame(probe_rows, columns=_probe_cols(probes))

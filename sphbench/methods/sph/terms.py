@@ -24,8 +24,11 @@ class Terms:
     mirror_corners: bool = True         # ... including images of images in edges and corners
     fixed_layers: bool = False          # fixed boundary particles
     fixed_corners_only: bool = False    # ... only where two or more walls meet
+    repulsive_walls: bool = False       # Monaghan repulsive wall forces (wall_models.py)
+    adami_walls: bool = False           # fixed layers hold Adami's extrapolated wall state
     periodic: bool = False              # periodic image particles
     moving_wall: bool = False           # wall position / velocity follow a piston history
+    gradient_correction: bool = False   # corrected kernel gradients (L_i + L_j) / 2 grad W
 
     @property
     def kernel_id(self):
@@ -34,7 +37,8 @@ class Terms:
     def names(self):
         """The active terms, in a fixed order (what the test and the metadata show)."""
         flags = ("continuity", "momentum", "energy", "artificial_viscosity",
-                 "background_pressure", "mirror_walls", "fixed_layers", "periodic", "moving_wall")
+                 "background_pressure", "gradient_correction", "mirror_walls", "fixed_layers",
+                 "repulsive_walls", "adami_walls", "periodic", "moving_wall")
         return tuple(f for f in flags if getattr(self, f))
 
 
@@ -47,10 +51,13 @@ def select_terms(scene, settings):
         kernel=settings["kernel"],
         artificial_viscosity=settings["alpha"] > 0 or settings["beta"] > 0,
         background_pressure=settings["background_pressure"],
+        gradient_correction=settings["gradient_correction"],
         mirror_walls=solid and b.startswith("mirror"),
         mirror_corners=b == "mirror",
-        fixed_layers=solid and b in ("fixed_layers", "mirror_fixed_corners"),
+        fixed_layers=solid and b in ("fixed_layers", "mirror_fixed_corners", "adami"),
         fixed_corners_only=b == "mirror_fixed_corners",
+        repulsive_walls=solid and b == "repulsive",
+        adami_walls=solid and b == "adami",
         periodic="periodic" in walls,
         moving_wall=bool(scene.pistons),
     )

@@ -108,3 +108,23 @@ def make_ghosts(x, v, scene, terms, radius, t, fixed=None):
                                  float(vlo), float(vhi), float(radius), terms.mirror_corners,
                                  skip)
     return gx, gv, gs
+
+
+def ghost_codes(x, gx, gsrc, scene, terms):
+    """Per-axis transform that makes each ghost from its source (see rates.py): 0 none,
+    1 / 2 mirror about the lower / upper wall, 3 / 4 shift by +L / -L. Each axis images a
+    particle at most once, so the transforms of the axes compose independently."""
+    dim = scene.dim
+    code = np.zeros((gx.shape[0], dim), dtype=np.int8)
+    src = x[gsrc]
+    for a in range(dim):
+        diff = gx[:, a] - src[:, a]
+        if scene.wall(a, "lower") == "periodic":
+            L = scene.length[a]
+            code[diff > 0.5 * L, a] = 3
+            code[diff < -0.5 * L, a] = 4
+        elif terms.mirror_walls:
+            # a mirror image lies beyond its wall: below the source for the lower wall
+            code[diff < 0.0, a] = 1
+            code[diff > 0.0, a] = 2
+    return code
