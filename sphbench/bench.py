@@ -159,64 +159,23 @@ def grid_methods_table(sizes=(128, 256), steps=200):
 SCALING_SIDES = (26, 51, 76, 101, 126, 151)   # the paper's Fig. 9 counts: 26^3 ... 151^3
 
 
-def scaling_point(side, steps=3):
-    """One size of the scaling study, meant for a fresh process: SPH time per step on a
-    periodic side^3 lattice (h = 1.2 s) and the peak memory it took; FDTD time per step on a
-    rigid box with the same number of nodes."""
-    import resource
-
-    from . import methods
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    scene, st = _box(3, side), _settings()
-    warmup(scene, st, side**3)
-    t_step, sysm = _step_time(scene, st, steps)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    n = sysm.parts.n
-    # FDTD: (side - 1) cells per axis -> side^3 nodes, rigid walls
-    L = 0.1
-    d = {"scene": {"name": "scaling-fdtd", "dim": 3},
-         "domain": {"lower": [0.0] * 3, "upper": [L] * 3},
-         "medium": {"gamma": 1.4, "rho0": 1.0, "u0": 253300.0},
-         "initial": {"profile": "gaussian_pressure", "amplitude": 1.0,
-                     "center": [0.5 * L] * 3, "width": 0.1 * L},
-         "walls": {f"{a}_{e}": "rigid" for a in "xyz" for e in ("lower", "upper")},
-         "time": {"end": 1e-4}, "record": {"snapshots": [1e-4]}}
-    fscene = scene_from_dict(d, "<bench>")
-    dx = L / (side - 1)
-    fdt = 1e-4 / 20
-    fst = resolve("fdtd", [("<bench>", {"dx": dx, "dt": min(fdt, 0.2 * dx / 376.627)})])
-    fres = methods.get("fdtd").run(fscene, fst)
-    return {"lattice": f"{side}^3", "particles": n, "sph_step_ms": 1e3 * t_step,
-            "sph_pairs_per_s": sysm.pairs / (steps + 1) / t_step,
-            "sph_peak_rss_mb": peak / 1024.0, "sph_bytes_per_particle": (peak - base) * 1024.0 / n,
-            "fdtd_nodes": fres.cost["dof"],
-            "fdtd_step_ms": 1e3 * fres.cost["wall_time_s"] / fres.cost["steps"]}
-
-
 def scaling_table(sides=SCALING_SIDES, steps=3):
-    """Each size in its own process, so peak memory is that size's alone."""
-    import json
-    import subprocess
-    import sys
+    """The scaling study's measurement (`sphbench.scaling`, each size in its own process so
+    peak memory is that size's alone), uncached, printed as it goes."""
+    from . import scaling
     rows = []
     for side in sides:
-        code = (f"import json; from sphbench.bench import scaling_point; "
-                f"print(json.dumps(scaling_point({side}, {steps})))")
-        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"scaling point {side}^3 failed:\n{proc.stderr[-2000:]}")
-        out = proc.stdout
-        row = json.loads(out.strip().splitlines()[-1])
+        row = scaling._subprocess_point(side, steps)
         rows.append(row)
-        print(f"  {row['lattice']:>6s} {row['particles']:>9,d} particles: SPH "
-              f"{row['sph_step_ms']:9.1f} ms/step, {row['sph_bytes_per_particle']:6.0f} B/particle;"
+        print(f"  {side:>4d}^3 {row['particles']:>9,d} particles: SPH "
+              f"{row['sph_step_ms']:9.1f} ms/step, {row['bytes_per_particle']:6.0f} B/particle;"
               f" FDTD {row['fdtd_step_ms']:8.2f} ms/step", flush=True)
     df = pd.DataFrame(rows)
-    big = df[df.particles >= 132_651]
-    for col in ("sph_step_ms", "fdtd_step_ms"):
-        if len(big) >= 2:
-            x = np.log(big.particles if col.startswith("sph") else big.fdtd_nodes)
-            df.attrs[f"{col}_exponent"] = float(np.polyfit(x, np.log(big[col]), 1)[0])
+    if not df.empty:
+        df.attrs["sph_step_ms_exponent"] = scaling.fit_exponent(
+            df.particles, df.sph_step_ms, 132_651)
+        df.attrs["fdtd_step_ms_exponent"] = scaling.fit_exponent(
+            df.fdtd_nodes, df.fdtd_step_ms, 132_651)
     return df
 
 

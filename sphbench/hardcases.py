@@ -126,3 +126,30 @@ def suction_plateau(scene):
     g = med.gamma
     iso = med.p0 * ((1.0 - 0.5 * (g - 1.0) * w / med.c) ** (2.0 * g / (g - 1.0)) - 1.0)
     return -med.impedance * w, float(iso)
+
+
+def grid_scale_noise(x, p, h, kernel="cubic_spline"):
+    """RMS of p minus its kernel average over the neighbours within the support of h
+    (p_bar_i = sum_j W_ij p_j / sum_j W_ij, self included): the part of the field at the scale
+    of the particle or node spacing, which a resolved acoustic field does not have. Works on
+    particles and on grid nodes alike (same spacing-sized h)."""
+    from scipy.spatial import cKDTree
+
+    from .kernels import W, support
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    if x.shape[0] == 1 and np.ndim(p) == 1 and len(p) > 1:
+        x = x.T
+    tree = cKDTree(x)
+    pairs = tree.query_pairs(support(kernel) * h, output_type="ndarray")
+    dim = x.shape[1]
+    w0 = float(W(kernel, np.zeros(1), h, dim)[0])
+    num = w0 * np.asarray(p, dtype=float).copy()
+    den = np.full(len(x), w0)
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        w = W(kernel, np.linalg.norm(x[i] - x[j], axis=1), h, dim)
+        np.add.at(num, i, w * p[j])
+        np.add.at(num, j, w * p[i])
+        np.add.at(den, i, w)
+        np.add.at(den, j, w)
+    return float(np.sqrt(np.mean((p - num / den) ** 2)))

@@ -103,7 +103,8 @@ def shock_errors(scene, h, result, t_mid=None):
     """Relative errors of a run against the exact shock: front position at the end, front speed
     between t_mid (default half the run) and the end, plateau pressure (between 3 h behind the
     piston face and 10 h behind the front), and the energy gained against the piston's work
-    p2 u_p t (1-D, unit area). Fronts are where p - p0 crosses half the exact jump."""
+    p2 u_p t A (A the piston's area, 1 in 1-D). Fronts are where p - p0 crosses half the exact
+    jump."""
     from . import metrics
     S, p2, _, _ = piston_shock(scene)
     dp, v0 = p2 - scene.medium.p0, scene.pistons[0].v0
@@ -122,7 +123,7 @@ def shock_errors(scene, h, result, t_mid=None):
     x = snap.x[:, 0]
     plateau = (x > v0 * t_end + 3 * h) & (x < xs[t_end] - 10 * h)
     diag = result.diagnostics
-    work = p2 * v0 * t_end
+    work = p2 * v0 * t_end * float(np.prod(scene.length[1:]))   # times the piston's area
     return {"position": xs[t_end] / t_end / S - 1,
             "speed": (xs[t_end] - xs[t_mid]) / (t_end - t_mid) / S - 1,
             "plateau": float(snap.p[plateau].mean() / dp - 1) if plateau.any() else math.nan,

@@ -182,3 +182,22 @@ def test_sph_energy_follows_the_piston_work(shock_run):
     # measured +0.87 % (20 m/s) and +1.01 % (60 m/s)
     mom = diag.momentum_x.iloc[-1] - diag.momentum_x.iloc[0]
     assert mom == pytest.approx(RHO0 * S * sc.t_end * sc.pistons[0].v0, rel=0.015)
+
+
+def test_sph_shock_in_a_tube_at_reduced_size():
+    """The 20 m/s shock in a 3-D tube of 20 mm x 20 mm with mirror side walls, at 2 mm spacing
+    (5000 particles, h = 2 s): the shock stays plane and matches Rankine-Hugoniot. Measured:
+    position -2.0 % (the front is a few h wide at this resolution; -1.05 % at 1 mm), speed
+    -0.17 %, plateau -0.74 %, piston work +0.06 % (x the tube's cross-section)."""
+    sc = load_scene(ROOT / "studies" / "scenes" / "tube-shock-20.toml")
+    st = resolve("sph", [("test", {**SPH, "spacing": 2e-3, "h": 4e-3})])
+    res = solver.run(sc, st)
+    err = shock_errors(sc, st["h"], res, T_MID)
+    assert abs(err["position"]) < 0.03
+    assert abs(err["speed"]) < 0.005
+    assert abs(err["plateau"]) < 0.015
+    assert abs(err["work"]) < 0.005
+    # plane: behind the shock the velocity across the tube stays small against u_p
+    snap = res.snapshot_at(sc.t_end)
+    fluid = snap.extra["kind"] == 0
+    assert np.sqrt(np.mean(np.sum(snap.v[fluid][:, 1:] ** 2, axis=1))) < 0.05 * 20.0

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from sphbench import metrics
-from sphbench.kernels import dWdr
 from sphbench.methods import exact
 from sphbench.methods.sph import solver
 from sphbench.methods.sph.reference import correction_numpy
@@ -104,3 +103,22 @@ def test_mirror_ghosts_carry_the_reflected_correction():
             assert np.allclose(got, Lf, rtol=0, atol=1e-10 * np.abs(Lf).max())
             checked += 1
     assert checked > 50
+
+
+def test_correction_converges_in_2d_where_plain_sph_stalls():
+    """Mode (1, 1) of the rigid 2-D box at h/s = 1.2 (studies/convergence-2d.toml, coarse
+    end): corrected, second order; plain, a flat error (the full study: 2.5 % at 400^2)."""
+    sc = load_scene(SCENES / "standing-mode-2d.toml")
+
+    def err(n, cg):
+        s = sc.length[0] / n
+        st = resolve("sph", [("t", {"spacing": s, "h": 1.2 * s, "background_pressure": True,
+                                    "gradient_correction": cg})])
+        snap = solver.run(sc, st).snapshots[-1]
+        f = snap.extra["kind"] == 0
+        return metrics.rel_l2(snap.p[f], exact.pressure(sc, snap.x[f], snap.t))
+    e = [err(n, True) for n in (25, 50)]
+    plain = [err(n, False) for n in (25, 50)]
+    assert np.log2(e[0] / e[1]) > 1.6
+    assert e[1] < 0.2 * plain[1]
+    assert np.log2(plain[0] / plain[1]) < 1.0

@@ -115,7 +115,7 @@ def test_compiled_rhs_matches_numpy(dim, kernel, av, bg):
 def test_corrected_rhs_matches_numpy(dim):
     """Corrected SPH (kernel-gradient correction) against the dense numpy form, on a jittered
     lattice with ghosts; and its moment matrices make the gradient of a linear field exact."""
-    from sphbench.methods.sph.reference import correction_numpy
+    from sphbench.methods.sph.reference import correction_numpy, pair_geometry
     kernel = "cubic_spline"
     n = {1: 60, 2: 144, 3: 343}[dim]
     x, v, rho, p, m = _random_set(dim, n, seed=dim + 17)
@@ -138,12 +138,7 @@ def test_corrected_rhs_matches_numpy(dim):
         assert np.max(np.abs(q - r)) > 1e-3 * scale      # the correction does change the rates
     # sum_j V_j (f_j - f_i) L_i grad_i W_ij = grad f for linear f, at every active particle
     L = correction_numpy(x, rho, m, active, kernel=kernel, h=h)
-    dx = x[:, None, :] - x[None, :, :]
-    r = np.sqrt(np.sum(dx**2, axis=-1))
-    np.fill_diagonal(r, np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gr = np.where(np.isfinite(r), K.dWdr(kernel, np.where(np.isfinite(r), r, 0.0), h, dim)
-                      / r, 0.0)
+    dx, _, gr = pair_geometry(x, kernel, h)
     grad = np.einsum("iab,ijb->ija", L, gr[:, :, None] * dx)
     a = np.arange(1, dim + 1) * 1e3
     f = x @ a

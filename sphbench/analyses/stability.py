@@ -34,6 +34,7 @@ def _long_time(case, result):
     background-subtracted scheme keeps), relative to the initial kinetic energy; FDTD its
     acoustic energy relative to the initial one. Kinetic-energy growth and escaped particles
     (the guard stops a run with any) as well."""
+    out = _noise_growth(case, result)
     d = result.diagnostics
     if case.method == "sph":
         p0 = case.scene.medium.p0
@@ -44,10 +45,33 @@ def _long_time(case, result):
         inside = (x > np.asarray(case.scene.lower)) & (x < np.asarray(case.scene.upper))
         return {"energy_error": float(np.max(np.abs(E - E[0])) / e0),
                 "energy_growth": float(d.kinetic_energy.max() / e0),
-                "escaped": int(np.sum(~inside.all(axis=1)))}
+                "escaped": int(np.sum(~inside.all(axis=1))), **out}
     E = d.energy.to_numpy()
     return {"energy_error": float(np.max(np.abs(E - E[0])) / E[0]),
-            "energy_growth": float(E.max() / E[0]), "escaped": 0}
+            "energy_growth": float(E.max() / E[0]), "escaped": 0, **out}
+
+
+def _noise_growth(case, result):
+    """Grid-scale noise (`hardcases.grid_scale_noise`: p minus its kernel average at the
+    spacing) at the first and last snapshot, relative to the largest |p| of the first, and its
+    growth per ms fitted over all snapshots."""
+    st = case.settings
+    h = st["h"] if case.method == "sph" else 1.3 * st["dx"]
+    kern = st.get("kernel", "cubic_spline")
+    times, noise, scale = [], [], None
+    for snap in result.snapshots:
+        x, p = snap.x, snap.p
+        if "kind" in snap.extra:
+            f = snap.extra["kind"] == 0
+            x, p = x[f], p[f]
+        if scale is None:
+            scale = float(np.max(np.abs(p))) or 1.0
+        times.append(snap.t)
+        noise.append(hardcases.grid_scale_noise(x, p, h, kern) / scale)
+    from .. import metrics
+    return {"noise_first": noise[0], "noise_last": noise[-1],
+            "noise_growth_per_ms": 1e-3 * metrics.growth_rate(times, noise)
+            if len(times) > 1 else math.nan}
 
 
 def _shock(case, result):

@@ -932,11 +932,10 @@ def run(scene, settings, out_dir=None, progress=False):
         writer.snapshot(snap)
 
     fns = {p.wall: p.velocity for p in scene.pistons}
-    media = None
-    if scene.media:
-        def media(pts):
-            prop = scene.medium_properties(pts)
-            return prop["rho0"], prop["K"]
+    def node_media(pts):
+        prop = scene.medium_properties(pts)
+        return prop["rho0"], prop["K"]
+    media = node_media if scene.media else None
     try:
         sol = solve(scene.lower, scene.upper, dx, dt, c, scene.medium.rho0, scene.walls, fns,
                     v_init, p_init, times, scene.probes, settings.get("guard_interval", 100),

@@ -16,7 +16,7 @@ import numpy as np
 
 from .neighbours import cell_sort
 from .rhs import CELL_DIV, PairKernels, _slabs, invert_moments, n_moments, \
-    record_columns
+    record_columns, visit_order
 
 NONE, MIRROR_LO, MIRROR_HI, SHIFT_UP, SHIFT_DOWN = 0, 1, 2, 3, 4
 
@@ -139,7 +139,7 @@ class PairList:
         active = order < n_active
         sizes = np.empty(total, dtype=np.int64)
         r2max = self.list_radius ** 2
-        var.count(xs, active, cell_start, ncell, r2max, sizes)
+        var.count(xs, active, cell_start, ncell, r2max, sizes, sizes)
         start = np.zeros(total + 1, dtype=np.int64)
         np.cumsum(sizes, out=start[1:])
         nbr = np.empty(int(start[-1]), dtype=np.int64 if total >= 2**31 else np.uint32)
@@ -147,6 +147,7 @@ class PairList:
         self.order, self.cell_start, self.ncell = order, cell_start, ncell
         self.start, self.nbr, self.active = start, nbr, active
         self.slabs = _slabs(ncell, dim)
+        self.visit = visit_order(cell_start, ncell, self.slabs, dim)
         self.src = np.ascontiguousarray(src[order])
         self.code = np.ascontiguousarray(code[order], dtype=np.int8)
         self.n_active, self.total, self.dim = n_active, total, dim
@@ -186,7 +187,7 @@ class PairList:
         if k.cg:
             mom = np.empty((self.total, n_moments(dim)))
             var.moments(self.xs, self.vol, self.start, self.nbr, self.cell_start, self.slabs,
-                        h, kappa, sig, mom)
+                        self.visit, h, kappa, sig, mom)
             use = self.active.copy()
             if fixed is not None:
                 use &= ~np.asarray(fixed, dtype=bool)[np.minimum(self.src, len(fixed) - 1)]
@@ -196,7 +197,7 @@ class PairList:
                                self.n_active, self.active)
         kernel = (var.rates, var.continuity, var.momentum)[part]
         kernel(self.xs, self.rec, self.active, self.start, self.nbr, self.cell_start,
-               self.slabs, h, kappa, sig, alpha, beta, eta2, self.out, self.npairs)
+               self.slabs, self.visit, h, kappa, sig, alpha, beta, eta2, self.out, self.npairs)
         drho, acc, du = scatter(self.order, self.n_active, self.out)
         return drho, acc, du, int(self.npairs.sum())
 

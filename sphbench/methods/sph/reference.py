@@ -9,16 +9,23 @@ import numpy as np
 from ...kernels import dWdr
 
 
-def correction_numpy(x, rho, m, active, *, kernel, h):
-    """Correction matrices L_i = M_i^-1, M_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij, for the
-    active particles; the identity for the others (ghosts without a real source)."""
-    n, dim = x.shape
+def pair_geometry(x, kernel, h):
+    """x_ij = x_i - x_j, r_ij (inf on the diagonal) and g_ij with grad_i W_ij = g_ij x_ij."""
+    dim = x.shape[1]
     dx = x[:, None, :] - x[None, :, :]
     r = np.sqrt(np.sum(dx**2, axis=-1))
     np.fill_diagonal(r, np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
         g = np.where(np.isfinite(r), dWdr(kernel, np.where(np.isfinite(r), r, 0.0), h, dim) / r,
                      0.0)
+    return dx, r, g
+
+
+def correction_numpy(x, rho, m, active, *, kernel, h):
+    """Correction matrices L_i = M_i^-1, M_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij, for the
+    active particles; the identity for the others (ghosts without a real source)."""
+    n, dim = x.shape
+    dx, r, g = pair_geometry(x, kernel, h)
     grad = g[:, :, None] * dx
     vol = m / rho
     M = np.einsum("j,ija,ijb->iab", vol, -dx, grad)
@@ -32,12 +39,7 @@ def rhs_numpy(x, v, rho, p, c, m, active, *, kernel, h, p0, alpha, beta, eta2,
     """Derivatives (drho, acc, du) for the particles flagged active; the others only act as
     neighbours (ghosts)."""
     n, dim = x.shape
-    dx = x[:, None, :] - x[None, :, :]
-    r = np.sqrt(np.sum(dx**2, axis=-1))
-    np.fill_diagonal(r, np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = np.where(np.isfinite(r), dWdr(kernel, np.where(np.isfinite(r), r, 0.0), h, dim) / r,
-                     0.0)
+    dx, r, g = pair_geometry(x, kernel, h)
     grad = g[:, :, None] * dx                          # grad_i W_ij
     if gradient_correction:                            # (L_i + L_j) / 2 grad_i W_ij
         L = correction_numpy(x, rho, m, active, kernel=kernel, h=h)

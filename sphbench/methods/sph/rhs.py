@@ -121,20 +121,29 @@ def _dist2(xs, j, xi0, xi1, xi2, dim):
     return r2
 
 
-@functools.lru_cache(maxsize=None)
 def _make_build(dim, par):
     """Pair-list construction: `count` sizes each particle's forward half-stencil list, `fill`
-    writes it into the offsets made from those sizes."""
-    DIM, PAR = int(dim), bool(par)
+    writes it into the offsets made from those sizes (one scan, compiled both ways)."""
+    return _make_scan(dim, par, False), _make_scan(dim, par, True)
+
+
+@functools.lru_cache(maxsize=None)
+def _make_scan(dim, par, fill):
+    DIM, PAR, FILL = int(dim), bool(par), bool(fill)
     D = CELL_DIV
     YR = D if DIM >= 2 else 0   # neighbour-cell offsets only along existing axes
     ZR = D if DIM >= 3 else 0
 
     @nb.njit(parallel=PAR, cache=True)
-    def count(xs, active, cell_start, ncell, r2max, sizes):
-        # numba's cache tells closures apart by the values their body reads: without this
-        # line the serial and parallel variants share one cache entry (the first compiled)
+    def scan(xs, active, cell_start, ncell, r2max, start, out):
+        """Candidates of the forward half stencil (later particles of the own row, then whole
+        rows above) within sqrt(r2max), with at least one active end (ghosts pair only with
+        active particles): their number into out[i] (count), or the candidates themselves
+        into out[start[i]:start[i + 1]] (fill)."""
+        # numba's cache tells closures apart by the values their body reads: without these
+        # lines the variants would share one cache entry (the first compiled)
         parallel_variant = PAR  # noqa: F841
+        filling = FILL  # noqa: F841
         nx, ny, nz = ncell[0], ncell[1], ncell[2]
         for c in nb.prange(nx * ny * nz):
             cx, cy, cz = c % nx, (c // nx) % ny, c // (nx * ny)
@@ -144,7 +153,7 @@ def _make_build(dim, par):
                 xi0 = xs[i, 0]
                 xi1 = xs[i, 1] if DIM >= 2 else 0.0
                 xi2 = xs[i, 2] if DIM >= 3 else 0.0
-                cnt = 0
+                q = start[i] if FILL else 0
                 for dz in range(0, ZR + 1):
                     z = cz + dz
                     if z >= nz:
@@ -156,43 +165,19 @@ def _make_build(dim, par):
                         row = nx * (y + ny * z)
                         j1 = cell_start[row + xhi]
                         j0 = i + 1 if (dz == 0 and dy == 0) else cell_start[row + xlo]
-                        # ghosts pair only with active particles
                         for j in range(j0, j1):
-                            cnt += (_dist2(xs, j, xi0, xi1, xi2, DIM) < r2max) \
+                            keep = (_dist2(xs, j, xi0, xi1, xi2, DIM) < r2max) \
                                 & (act_i | active[j])
-                sizes[i] = cnt
+                            if FILL:
+                                if keep:
+                                    out[q] = j
+                                    q += 1
+                            else:
+                                q += keep
+                if not FILL:
+                    out[i] = q
 
-    @nb.njit(parallel=PAR, cache=True)
-    def fill(xs, active, cell_start, ncell, r2max, start, nbr):
-        parallel_variant = PAR  # noqa: F841
-        nx, ny, nz = ncell[0], ncell[1], ncell[2]
-        for c in nb.prange(nx * ny * nz):
-            cx, cy, cz = c % nx, (c // nx) % ny, c // (nx * ny)
-            xhi, xlo = min(cx + D, nx - 1) + 1, max(cx - D, 0)
-            for i in range(cell_start[c], cell_start[c + 1]):
-                act_i = active[i]
-                xi0 = xs[i, 0]
-                xi1 = xs[i, 1] if DIM >= 2 else 0.0
-                xi2 = xs[i, 2] if DIM >= 3 else 0.0
-                q = start[i]
-                for dz in range(0, ZR + 1):
-                    z = cz + dz
-                    if z >= nz:
-                        break
-                    for dy in range(-YR if dz > 0 else 0, YR + 1):
-                        y = cy + dy
-                        if y < 0 or y >= ny:
-                            continue
-                        row = nx * (y + ny * z)
-                        j1 = cell_start[row + xhi]
-                        j0 = i + 1 if (dz == 0 and dy == 0) else cell_start[row + xlo]
-                        for j in range(j0, j1):
-                            if (_dist2(xs, j, xi0, xi1, xi2, DIM) < r2max) \
-                                    and (act_i or active[j]):
-                                nbr[q] = j
-                                q += 1
-
-    return count, fill
+    return scan
 
 
 @nb.njit(cache=True)
@@ -213,6 +198,37 @@ def _slabs(ncell, dim):
     return bounds
 
 
+TILE_ROWS = 8     # 3-D: a slab is visited in tiles of this many cell rows across y, all its
+                  # z-layers each, so the rows a particle's pairs write to are still in cache
+                  # (memory order alone revisits them only a whole z-layer later)
+
+
+@nb.njit(cache=True)
+def visit_order(cell_start, ncell, slabs, dim):
+    """The order in which the sums visit the particles (all indices, each once): memory order
+    in 1-D and 2-D; in 3-D, within each slab, tiles of TILE_ROWS y-rows, each over the slab's
+    z-layers. Slabs keep their particle sets, so the conflict-free scheme is unchanged."""
+    total = cell_start[-1]
+    out = np.empty(total, dtype=np.int64)
+    if dim < 3:
+        for k in range(total):
+            out[k] = k
+        return out
+    nx, ny = ncell[0], ncell[1]
+    layer = nx * ny
+    q = 0
+    for s in range(slabs.shape[0] - 1):
+        z0, z1 = slabs[s] // layer, slabs[s + 1] // layer
+        for y0 in range(0, ny, TILE_ROWS):
+            for z in range(z0, z1):
+                for y in range(y0, min(y0 + TILE_ROWS, ny)):
+                    row = nx * (y + ny * z)
+                    for i in range(cell_start[row], cell_start[row + nx]):
+                        out[q] = i
+                        q += 1
+    return out
+
+
 @functools.lru_cache(maxsize=None)
 def _make_moments(dim, kid, par):
     """M_i = -sum_j V_j g_ij x_ij x_ij^T (x_ij = x_i - x_j, grad_i W_ij = g_ij x_ij), the
@@ -221,7 +237,7 @@ def _make_moments(dim, kid, par):
     NM = n_moments(DIM)
 
     @nb.njit(parallel=PAR, cache=True, fastmath={"contract"})
-    def moments(xs, vol, start, nbr, cell_start, slabs, h, support, sig, out):
+    def moments(xs, vol, start, nbr, cell_start, slabs, visit, h, support, sig, out):
         parallel_variant = PAR  # noqa: F841
         n = xs.shape[0]
         r2max = (support * h) ** 2
@@ -234,7 +250,8 @@ def _make_moments(dim, kid, par):
         for phase in range(2):
             for k in nb.prange((nslab - phase + 1) // 2):
                 s = 2 * k + phase
-                for i in range(cell_start[slabs[s]], cell_start[slabs[s + 1]]):
+                for q0 in range(cell_start[slabs[s]], cell_start[slabs[s + 1]]):
+                    i = visit[q0]
                     vi = vol[i]
                     for q in range(start[i], start[i + 1]):
                         j = nbr[q]
@@ -286,7 +303,7 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
 
     # contract: fused multiply-adds only (rounding differs by an ulp, no reassociation)
     @nb.njit(parallel=PAR, cache=True, fastmath={"contract"})
-    def rates(xs, rec, active, start, nbr, cell_start, slabs, h, support, sig, alpha, beta,
+    def rates(xs, rec, active, start, nbr, cell_start, slabs, visit, h, support, sig, alpha, beta,
               eta2, out, npairs):
         """Rates of the particles in cell order (xs positions, rec the packed record of
         record_columns, active: rates wanted) over the pair list (start, nbr) into
@@ -309,7 +326,8 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
         for phase in range(2):
             for k in nb.prange((nslab - phase + 1) // 2):
                 s = 2 * k + phase
-                for i in range(cell_start[slabs[s]], cell_start[slabs[s + 1]]):
+                for q0 in range(cell_start[slabs[s]], cell_start[slabs[s + 1]]):
+                    i = visit[q0]
                     act_i = active[i]
                     xi0 = xs[i, 0]
                     xi1 = xs[i, 1] if DIM >= 2 else 0.0
