@@ -164,7 +164,9 @@ def report(study, table, results, out_dir):
     for scene, rows in groups:
         good = rows[rows.status == "ok"]
         reflect = scene.length[0] / scene.medium.c
-        lines += [f"## {scene.name}", "", f"{scene.description} (`{Path(scene.source).name}`). "
+        # a series' own scene reads "<study> [series '...' scene_set, on <scene file>]"
+        src = scene.source.rsplit(" on ", 1)[-1].rstrip("]")
+        lines += [f"## {scene.name}", "", f"{scene.description} (`{Path(src).name}`). "
                   f"The front reaches the far end at {reflect * 1e3:.2f} ms; snapshots at "
                   f"{', '.join(f'{t * 1e3:.2f}' for t in scene.snapshots)} ms.", ""]
         if not good.empty:
