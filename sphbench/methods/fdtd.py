@@ -196,7 +196,8 @@ def _advance(q, qs, nsteps, first, lp, lv, n, kinds, dim, wall_v, pidx, pw, prob
 
 @numba.njit(cache=True)
 def _energy(q, n, kinds, dim, inv2k, half_rho, cell):
-    """Acoustic energy (trapezoid weights at walls), finiteness and the worst node.
+    """Acoustic energy (trapezoid weights at walls), finiteness and the worst node; inv2k and
+    half_rho are 1 / (2 K) and rho0 / 2 per node (arrays [z, y, x] of the storage extent).
 
     Returns (E, all finite, storage index of the first non-finite node, or of the node with
     the largest energy density).
@@ -213,9 +214,9 @@ def _energy(q, n, kinds, dim, inv2k, half_rho, cell):
     for k in range(lo[2], hi[2]):
         for j in range(lo[1], hi[1]):
             for i in range(lo[0], hi[0]):
-                e = q[0, k, j, i] ** 2 * inv2k
+                e = q[0, k, j, i] ** 2 * inv2k[k, j, i]
                 for f in range(1, q.shape[0]):
-                    e += half_rho * q[f, k, j, i] ** 2
+                    e += half_rho[k, j, i] * q[f, k, j, i] ** 2
                 wgt = 1.0
                 idx = (i, j, k)
                 for a in range(dim):
@@ -327,40 +328,6 @@ def _vadvance(q, qs, nsteps, first, h, kx, rx, n, kinds, dim, wall_v, pidx, pw, 
             for c in range(pidx.shape[1]):
                 acc += pw[k, c] * q[0, pidx[k, c, 0], pidx[k, c, 1], pidx[k, c, 2]]
             probes[s, k] = acc
-
-
-@numba.njit(cache=True)
-def _venergy(q, n, kinds, dim, inv2k, half_rho, cell):
-    """`_energy` with node-wise 1 / (2 K) and rho0 / 2 (arrays [z, y, x], storage extent)."""
-    lo = np.zeros(3, np.int64)
-    hi = np.ones(3, np.int64)
-    for a in range(dim):
-        lo[a] = 1
-        hi[a] = n[a] + 1
-    total = 0.0
-    finite = True
-    worst = np.zeros(3, np.int64)
-    worst_e = -1.0
-    for k in range(lo[2], hi[2]):
-        for j in range(lo[1], hi[1]):
-            for i in range(lo[0], hi[0]):
-                e = q[0, k, j, i] ** 2 * inv2k[k, j, i]
-                for f in range(1, q.shape[0]):
-                    e += half_rho[k, j, i] * q[f, k, j, i] ** 2
-                wgt = 1.0
-                idx = (i, j, k)
-                for a in range(dim):
-                    if kinds[a] != PERIODIC and (idx[a] == 1 or idx[a] == n[a]):
-                        wgt *= 0.5
-                if not np.isfinite(e):
-                    if finite:
-                        worst[0], worst[1], worst[2] = k, j, i
-                    finite = False
-                elif finite and e > worst_e:
-                    worst_e = e
-                    worst[0], worst[1], worst[2] = k, j, i
-                total += wgt * e
-    return total * cell, finite, worst
 
 
 def kernel_vstep(q, lp, lv, o, n, kinds, dim, v_now, v_next):
@@ -612,7 +579,7 @@ def warm_up():
         kinds = np.zeros(3, np.int64)
         _advance(q, np.zeros_like(q), 1, 0, 0.1, 0.1, n, kinds, dim, np.zeros((2, 6)),
                  np.ones((1, 1, 3), np.int64), np.ones((1, 1)), np.zeros((1, 1)))
-        _energy(q, n, kinds, dim, 1.0, 1.0, 1.0)
+        _energy(q, n, kinds, dim, np.ones(q.shape[1:]), np.ones(q.shape[1:]), 1.0)
     _COMPILED["done"] = True
     return time.perf_counter() - start
 
@@ -753,6 +720,7 @@ class _State:
             self.pidx, self.pw = np.zeros((0, 1, 3), np.int64), np.zeros((0, 1))
 
     kx = None                # node-wise coefficients, set by `set_media` (several media)
+    inv2k = half_rho = None  # energy coefficients 1 / (2 K), rho0 / 2 per node
 
     def set_media(self, media):
         """Node-wise K / dx and 1 / (rho0 dx) from media(points) -> (rho0, K) (see
@@ -773,7 +741,6 @@ class _State:
         _vadvance(self.q.copy(), self.qs.copy(), 0, 0, 0.0, self.kx, self.rx, self.n,
                   self.kinds, self.dim, np.zeros((1, 6)), self.pidx, self.pw,
                   np.zeros((0, len(self.pidx))))
-        _venergy(self.q, self.n, self.kinds, self.dim, self.inv2k, self.half_rho, 1.0)
         return time.perf_counter() - start
 
     def advance(self, steps, first, h, wall_v, probes_out):
@@ -790,11 +757,13 @@ class _State:
 
     def energy(self):
         """(E, finite, worst storage index)."""
-        if self.kx is not None:
-            return _venergy(self.q, self.n, self.kinds, self.dim, self.inv2k, self.half_rho,
-                            self.grid.dx ** self.dim)
-        return _energy(self.q, self.n, self.kinds, self.dim, 0.5 / (self.rho0 * self.c ** 2),
-                       0.5 * self.rho0, self.grid.dx ** self.dim)
+        if self.inv2k is None:
+            # one medium: the same coefficients everywhere (the energy sum takes node-wise ones)
+            shape = self.q.shape[1:]
+            self.inv2k = np.full(shape, 0.5 / (self.rho0 * self.c ** 2))
+            self.half_rho = np.full(shape, 0.5 * self.rho0)
+        return _energy(self.q, self.n, self.kinds, self.dim, self.inv2k, self.half_rho,
+                       self.grid.dx ** self.dim)
 
     def probes_now(self):
         vals = self.q[0][self.pidx[..., 0], self.pidx[..., 1], self.pidx[..., 2]]
