@@ -46,7 +46,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .config import Table
 from .errors import ConfigError
 from .report import write_table
 from .result import atomic_write_text
@@ -82,15 +81,9 @@ class ScalingStudy:
 
 def load(path):
     """Read and validate a scaling study file (one ConfigError naming the key before any work)."""
-    from .study import _NAME, _read_toml
+    from .study import read_head
     path = Path(path)
-    src = str(path)
-    root = Table(_read_toml(path, "study file"), src)
-    head = root.table("study")
-    name = head.string("name", path.stem)
-    if not _NAME.match(name):
-        head.fail("name", name, "letters, digits, '.', '_' and '-' only (it names a directory)")
-    description = head.string("description", "")
+    root, head, name, description = read_head(path)
     analysis = head.string("analysis", KIND)
     if analysis != KIND:
         head.fail("analysis", analysis, f"a benchmark study has analysis {KIND!r}")

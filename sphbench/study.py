@@ -142,16 +142,23 @@ def _read_toml(path, what):
         raise ConfigError(str(path), "<file>", str(path), f"not valid TOML: {exc}") from None
 
 
-def load_study(path):
-    """Read a study file and validate every case (scene, settings, method check) before any run."""
+def read_head(path):
+    """The study file's tables and the [study] keys every kind of study has: (root, head,
+    name, description); the caller reads its own keys from head and finishes it."""
     path = Path(path)
-    src = str(path)
-    root = Table(_read_toml(path, "study file"), src)
+    root = Table(_read_toml(path, "study file"), str(path))
     head = root.table("study")
     name = head.string("name", path.stem)
     if not _NAME.match(name):
         head.fail("name", name, "letters, digits, '.', '_' and '-' only (it names a directory)")
-    description = head.string("description", "")
+    return root, head, name, head.string("description", "")
+
+
+def load_study(path):
+    """Read a study file and validate every case (scene, settings, method check) before any run."""
+    path = Path(path)
+    src = str(path)
+    root, head, name, description = read_head(path)
     scene_rel = head.string("scene")
     analysis = head.string("analysis", None)
     if analysis is not None and not analyses.valid_name(analysis):
