@@ -49,7 +49,6 @@ def test_correction_conserves_momentum_and_energy(dim):
     from sphbench.kernels import kernel_id, sigma, support
     from sphbench.methods.sph.rates import pair_rates
     from sphbench.methods.sph.rhs import make_rhs
-    from sphbench.methods.sph.terms import Terms
     rng = np.random.default_rng(3)
     side = {2: 14, 3: 7}[dim]
     g = np.meshgrid(*[np.arange(side)] * dim, indexing="ij")
@@ -59,11 +58,10 @@ def test_correction_conserves_momentum_and_energy(dim):
     p = 101325.0 * (1 + 0.01 * rng.standard_normal(len(x)))
     m = 1e-3 ** dim * (1 + 0.05 * rng.random(len(x)))
     kern = "cubic_spline"
-    terms = Terms(dim=dim, kernel=kern, gradient_correction=True)
     rhs = make_rhs(dim, kernel_id(kern), False, False, True)
     drho, acc, du, _ = pair_rates(rhs, x, v, rho, p, m, len(x), h=1.4e-3, kappa=support(kern),
                                   sig=sigma(kern, dim), p0=0.0, gamma=1.4, alpha=0.0,
-                                  beta=0.0, eta2=0.01, terms=terms)
+                                  beta=0.0, eta2=0.01)
     scale = np.sum(m[:, None] * np.abs(acc))
     assert np.max(np.abs(np.sum(m[:, None] * acc, axis=0))) < 1e-13 * scale
     work = np.sum(m * du) + np.sum(m[:, None] * v * acc)

@@ -10,7 +10,6 @@ from sphbench.methods.sph.neighbours import brute_force_counts, neighbour_counts
 from sphbench.methods.sph.rates import pair_rates
 from sphbench.methods.sph.reference import rhs_numpy
 from sphbench.methods.sph.rhs import make_rhs
-from sphbench.methods.sph.terms import Terms
 
 SHELL = {1: 2.0, 2: 2 * math.pi, 3: 4 * math.pi}
 
@@ -91,16 +90,15 @@ def test_compiled_rhs_matches_numpy(dim, kernel, av, bg):
     n_active = n - n // 5          # the last fifth act as ghosts: neighbours only
     active = np.arange(n) < n_active
     alpha, beta = (1.0, 2.0) if av else (0.0, 0.0)
-    terms = Terms(dim=dim, kernel=kernel, artificial_viscosity=av, background_pressure=bg)
     rhs = make_rhs(dim, K.kernel_id(kernel), av, bg)
     got = pair_rates(rhs.serial, x, v, rho, p, m, n_active, h=h, kappa=K.support(kernel),
                      sig=K.sigma(kernel, dim), p0=p0, gamma=gamma, alpha=alpha, beta=beta,
-                     eta2=0.01, terms=terms)[:3]
+                     eta2=0.01)[:3]
     # the threaded variant is a second compilation of the same code: checked where every
     # term is on or every optional term is off (compiling all 36 costs minutes on a cold cache)
     got_par = pair_rates(rhs.parallel, x, v, rho, p, m, n_active, h=h,
                          kappa=K.support(kernel), sig=K.sigma(kernel, dim), p0=p0, gamma=gamma,
-                         alpha=alpha, beta=beta, eta2=0.01, terms=terms)[:3] \
+                         alpha=alpha, beta=beta, eta2=0.01)[:3] \
         if av == bg else got
     ref = rhs_numpy(x, v, rho, p, c, m, active, kernel=kernel, h=h, p0=p0, alpha=alpha,
                     beta=beta, eta2=0.01, background_pressure=bg)
@@ -123,11 +121,10 @@ def test_corrected_rhs_matches_numpy(dim):
     c = np.sqrt(gamma * p / rho)
     n_active = n - n // 5
     active = np.arange(n) < n_active
-    terms = Terms(dim=dim, kernel=kernel, background_pressure=True, gradient_correction=True)
     rhs = make_rhs(dim, K.kernel_id(kernel), False, True, True)
     got = pair_rates(rhs.serial, x, v, rho, p, m, n_active, h=h, kappa=K.support(kernel),
                      sig=K.sigma(kernel, dim), p0=p0, gamma=gamma, alpha=0.0, beta=0.0,
-                     eta2=0.01, terms=terms)[:3]
+                     eta2=0.01)[:3]
     ref = rhs_numpy(x, v, rho, p, c, m, active, kernel=kernel, h=h, p0=p0, alpha=0.0,
                     beta=0.0, eta2=0.01, background_pressure=True, gradient_correction=True)
     plain = rhs_numpy(x, v, rho, p, c, m, active, kernel=kernel, h=h, p0=p0, alpha=0.0,

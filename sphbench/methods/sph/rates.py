@@ -18,7 +18,7 @@ from .neighbours import cell_sort
 from .rhs import CELL_DIV, PairKernels, _slabs, invert_moments, n_moments, \
     record_columns, visit_order
 
-NONE, MIRROR_LO, MIRROR_HI, SHIFT_UP, SHIFT_DOWN = 0, 1, 2, 3, 4
+from .walls import MIRROR_HI, MIRROR_LO, SHIFT_DOWN, SHIFT_UP
 
 
 @functools.lru_cache(maxsize=None)
@@ -39,13 +39,13 @@ def _helpers(par):
             i = src[k]
             for d in range(dim):
                 xd, vd, c = x[i, d], v[i, d], code[k, d]
-                if c == 1:
+                if c == MIRROR_LO:
                     xd, vd = 2.0 * wpos[d, 0] - xd, 2.0 * wvel[d, 0] - vd
-                elif c == 2:
+                elif c == MIRROR_HI:
                     xd, vd = 2.0 * wpos[d, 1] - xd, 2.0 * wvel[d, 1] - vd
-                elif c == 3:
+                elif c == SHIFT_UP:
                     xd += plen[d]
-                elif c == 4:
+                elif c == SHIFT_DOWN:
                     xd -= plen[d]
                 xs[k, d] = xd
                 rec[k, d] = vd
@@ -104,9 +104,9 @@ def _ghost_corrections(L, rec, lc, src, code, inv, n_active, active):
         ks = inv[s]
         c = 0
         for a in range(dim):
-            fa = -1.0 if (code[k, a] == 1 or code[k, a] == 2) else 1.0
+            fa = -1.0 if (code[k, a] == MIRROR_LO or code[k, a] == MIRROR_HI) else 1.0
             for b in range(a, dim):
-                fb = -1.0 if (code[k, b] == 1 or code[k, b] == 2) else 1.0
+                fb = -1.0 if (code[k, b] == MIRROR_LO or code[k, b] == MIRROR_HI) else 1.0
                 rec[k, lc + c] = fa * fb * L[ks, c]
                 c += 1
 
@@ -160,6 +160,9 @@ class PairList:
         self.xs = np.empty((total, dim))
         self.rec = np.empty((total, cols[-1]))
         self.vol = np.empty(total if k.cg else 0)
+        self.mom = np.empty((total if k.cg else 0, n_moments(dim)))   # M_i, then L_i = M_i^-1
+        self.L = np.empty_like(self.mom)
+        self.use = None           # where L is computed (active, not fixed): set on first use
         self.out = np.empty((total, dim + 2))
         self.npairs = np.empty(total, dtype=np.int64)
         return self
@@ -185,15 +188,15 @@ class PairList:
                float(gamma), self.cols, self.xs, self.rec, self.vol)
         h, kappa = self.h, self.kappa
         if k.cg:
-            mom = np.empty((self.total, n_moments(dim)))
             var.moments(self.xs, self.vol, self.start, self.nbr, self.cell_start, self.slabs,
-                        self.visit, h, kappa, sig, mom)
-            use = self.active.copy()
-            if fixed is not None:
-                use &= ~np.asarray(fixed, dtype=bool)[np.minimum(self.src, len(fixed) - 1)]
-            L = np.empty_like(mom)
-            invert_moments(mom, use, L)
-            _ghost_corrections(L, self.rec, self.cols[5], self.src, self.code, self.inv,
+                        self.visit, h, kappa, sig, self.mom)
+            if self.use is None:     # the run's fixed particles do not change
+                self.use = self.active.copy()
+                if fixed is not None:
+                    self.use &= ~np.asarray(fixed, dtype=bool)[np.minimum(self.src,
+                                                                          len(fixed) - 1)]
+            invert_moments(self.mom, self.use, self.L)
+            _ghost_corrections(self.L, self.rec, self.cols[5], self.src, self.code, self.inv,
                                self.n_active, self.active)
         kernel = (var.rates, var.continuity, var.momentum)[part]
         kernel(self.xs, self.rec, self.active, self.start, self.nbr, self.cell_start,
@@ -207,7 +210,7 @@ class PairList:
 
 
 def pair_rates(rhs, x, v, rho, p, m, n_active, *, h, kappa, sig, p0, gamma, alpha, beta, eta2,
-               terms=None, parallel=None, fixed=None):
+               parallel=None, fixed=None):
     """Rates of the first `n_active` particles; the rest (ghosts) only act as neighbours.
     `rhs` is a `make_rhs` result, or one of its variants (serial / parallel) to force it.
 

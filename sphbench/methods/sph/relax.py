@@ -81,7 +81,7 @@ def shift_direction(x, kind, scene, settings, terms):
     _, acc, _, _ = pair_rates(rhs, np.ascontiguousarray(X), np.zeros_like(X), ones, 0.5 * ones,
                               np.full(total, s**dim), n, h=h, kappa=support(kern),
                               sig=sigma(kern, dim), p0=0.0, gamma=1.4, alpha=0.0, beta=0.0,
-                              eta2=0.01, terms=rt)
+                              eta2=0.01)
     acc[fixed] = 0.0
     return acc
 

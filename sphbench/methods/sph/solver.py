@@ -156,10 +156,10 @@ class _System:
         m = self.parts.m
         if self.adami is not None:     # fixed particles only: no ghosts in the sums
             rho, p, m, v = self.adami.fill(x, v, rho, p, m, self.identity, t)
-        if self.plist is None or not self._list_valid(x, t):
-            self._build_list(x, v, t)
-        st = self.settings
         wpos, wvel = self._wall_arrays(t)
+        if self.plist is None or not self._list_valid(x, wpos):
+            self._build_list(x, v, t, wpos)
+        st = self.settings
         drho, acc, du, pairs = self.plist.rates(
             x, v, rho, p, m, sig=self.sig, p0=self.p0, gamma=self.gamma, alpha=st["alpha"],
             beta=st["beta"], eta2=st["eta2"], wpos=wpos, wvel=wvel, plen=self.plen,
@@ -189,7 +189,7 @@ class _System:
                 wpos[a, e], wvel[a, e] = walls[(a, end)]
         return wpos, wvel
 
-    def _build_list(self, x, v, t):
+    def _build_list(self, x, v, t, wpos):
         """A fresh pair list, ghosts included: those within the support plus the skin of a
         wall, each remembered as (source, per-axis transform) so that later evaluations remake
         them from the current state without a new search."""
@@ -205,17 +205,17 @@ class _System:
             X, src, code = x, None, None
         self.plist = PairList(self.rhs, self.h, self.kappa, self.skin).build(X, n, src, code)
         self.x_built = x.copy()
-        self.walls_built = self._wall_arrays(t)[0]
+        self.walls_built = wpos
         self.list_builds += 1
 
-    def _list_valid(self, x, t):
+    def _list_valid(self, x, wpos):
         """The list holds every pair within the support while no pair distance has shrunk by
         more than the skin: each end moved at most half of it (ghosts also by twice a wall's
         shift)."""
         moved = max_displacement(x, self.x_built)
         if not math.isfinite(moved):
             raise _NotFinite()
-        shift = float(np.max(np.abs(self._wall_arrays(t)[0] - self.walls_built)))
+        shift = float(np.max(np.abs(wpos - self.walls_built)))
         return moved + 2.0 * shift < 0.5 * self.skin * self.radius
 
     def wrap_periodic(self, x):
@@ -341,7 +341,7 @@ def warmup(scene, settings, n_particles=0):
         pair_rates(rhs, X, V, ones, ones * scene.medium.p0, ones * 1e-3, len(x),
                    h=h, kappa=support(kern), sig=sigma(kern, dim), p0=scene.medium.p0,
                    gamma=scene.medium.gamma, alpha=settings["alpha"], beta=settings["beta"],
-                   eta2=settings["eta2"], terms=terms, parallel=par)
+                   eta2=settings["eta2"], parallel=par)
     cstart, cand = sample_candidates(x[:1], X, support(kern) * h)
     shepard_sample(x[:1].copy(), X, np.arange(len(X)), cstart, cand, ones, ones, ones, h,
                    support(kern), 1.0, kernel_id(kern))

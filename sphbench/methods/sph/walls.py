@@ -17,6 +17,10 @@ import numba as nb
 import numpy as np
 
 
+# how a ghost is made from its source along one axis (rates.py remakes ghosts with these)
+NONE, MIRROR_LO, MIRROR_HI, SHIFT_UP, SHIFT_DOWN = 0, 1, 2, 3, 4
+
+
 def wall_positions(scene, t):
     """Current position and normal velocity of each wall: {(axis, end): (x_w, v_w)}."""
     out = {}
@@ -111,8 +115,8 @@ def make_ghosts(x, v, scene, terms, radius, t, fixed=None):
 
 
 def ghost_codes(x, gx, gsrc, scene, terms):
-    """Per-axis transform that makes each ghost from its source (see rates.py): 0 none,
-    1 / 2 mirror about the lower / upper wall, 3 / 4 shift by +L / -L. Each axis images a
+    """Per-axis transform that makes each ghost from its source (see rates.py): NONE,
+    MIRROR_LO / MIRROR_HI about the lower / upper wall, SHIFT_UP / SHIFT_DOWN by +L / -L. Each axis images a
     particle at most once, so the transforms of the axes compose independently."""
     dim = scene.dim
     code = np.zeros((gx.shape[0], dim), dtype=np.int8)
@@ -121,10 +125,10 @@ def ghost_codes(x, gx, gsrc, scene, terms):
         diff = gx[:, a] - src[:, a]
         if scene.wall(a, "lower") == "periodic":
             L = scene.length[a]
-            code[diff > 0.5 * L, a] = 3
-            code[diff < -0.5 * L, a] = 4
+            code[diff > 0.5 * L, a] = SHIFT_UP
+            code[diff < -0.5 * L, a] = SHIFT_DOWN
         elif terms.mirror_walls:
             # a mirror image lies beyond its wall: below the source for the lower wall
-            code[diff < 0.0, a] = 1
-            code[diff > 0.0, a] = 2
+            code[diff < 0.0, a] = MIRROR_LO
+            code[diff > 0.0, a] = MIRROR_HI
     return code
