@@ -178,10 +178,10 @@ def cmd_settings(args):
     from .report import markdown_table
     import pandas as pd
 
-    chosen = [args.method] if args.method else list(settings.SCHEMAS)
+    chosen = [args.method] if args.method else list(methods.names())
     for m in chosen:
         rows = [{"name": o.name, "kind": o.kind, "default": _fmt_default(o),
-                 "allowed": _allowed(o), "doc": o.doc} for o in settings.SCHEMAS[m]]
+                 "allowed": _allowed(o), "doc": o.doc} for o in settings.schema_of(m)]
         print(f"## {m}\n")
         print(markdown_table(pd.DataFrame(rows)))
     return 0
@@ -249,7 +249,7 @@ def build_parser():
 
     st = sub.add_parser("settings", help="print a method's settings schema",
                         description="Print the settings schema: name, default, allowed, doc.")
-    st.add_argument("--method", choices=tuple(settings.SCHEMAS))
+    st.add_argument("--method", choices=methods.names())
     st.set_defaults(func=cmd_settings)
     return p
 

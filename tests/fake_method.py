@@ -1,20 +1,20 @@
 """A tiny fake method for the study and CLI tests: instant, counts its runs, can fail on cue.
 
-`install(monkeypatch)` registers it as method "fake" (module registry and settings schema).
+`install(monkeypatch)` registers it as method "fake": one entry in the method registry.
 """
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 
-from sphbench import methods, settings
+from sphbench import methods
 from sphbench.errors import ConfigError, UnstableRunError
 from sphbench.result import Result, RunWriter, Snapshot
 from sphbench.settings import Option
 
 H_MAX = 0.01     # check() rejects larger h: a method-level rule the schema cannot express
 
-SCHEMA = (
+SETTINGS = (
     Option("h", "number", doc="length [m]", positive=True),
     Option("n", "int", 8, "sample points", positive=True),
     Option("mode", "string", "a", "a switch", choices=("a", "b")),
@@ -51,7 +51,6 @@ probes = [[0.5]]
 
 def install(monkeypatch):
     monkeypatch.setitem(methods._MODULES, "fake", __name__)
-    monkeypatch.setitem(settings.SCHEMAS, "fake", SCHEMA)
     CALLS.clear()
     CONTROL.update(interrupt_on=None, unstable_h=())
 

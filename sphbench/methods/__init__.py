@@ -1,12 +1,24 @@
-"""Method registry: name -> module with `check(scene, settings)` and
-`run(scene, settings, out_dir=None, progress=False) -> Result`."""
+"""Method registry: name -> module holding `SETTINGS` (its options), `check(scene, settings)`
+and `run(scene, settings, out_dir=None, progress=False) -> Result`. A new method is one module
+plus one line here (or a `register` call from outside the package)."""
 from __future__ import annotations
 
 import importlib
 
-_MODULES = {"sph": "sphbench.methods.sph.solver", "fdtd": "sphbench.methods.fdtd",
-            "exact": "sphbench.methods.exact", "kwave": "sphbench.methods.kwave",
-            "pypde": "sphbench.methods.pypde"}
+from ..errors import ConfigError
+
+_MODULES = {
+    "sph": "sphbench.methods.sph",
+    "fdtd": "sphbench.methods.fdtd",
+    "exact": "sphbench.methods.exact",
+    "kwave": "sphbench.methods.kwave",
+    "pypde": "sphbench.methods.pypde",
+}
+
+
+def register(name, module):
+    """Add a method by the dotted name of its module (a plug-in, or a test's throw-away one)."""
+    _MODULES[name] = module
 
 
 def names():
@@ -14,7 +26,6 @@ def names():
 
 
 def get(name):
-    from ..errors import ConfigError
     if name not in _MODULES:
         raise ConfigError("<method>", "method", name, f"allowed: {', '.join(_MODULES)}")
     return importlib.import_module(_MODULES[name])

@@ -32,6 +32,16 @@ from .. import interface
 from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from . import modal
+from ..settings import Option
+
+# how a scene is discretised with this method: `sphbench settings --method exact`
+SETTINGS = (
+    Option("spacing", "number", None, "sampling spacing [m]; default: 400 points per axis "
+           "in 1-D and 2-D, 100 in 3-D", positive=True, optional=True),
+    Option("c", "number", None, "wave speed override [m/s]; default from the medium",
+           positive=True, optional=True),
+)
+
 
 DEFAULT_POINTS = {1: 400, 2: 400, 3: 100}   # 400^3 samples would be ~3.6 GB per snapshot
 MIN_PROBE_SAMPLES = 1000

@@ -50,6 +50,18 @@ import pandas as pd
 
 from ..errors import ConfigError, UnstableRunError
 from ..result import Result, RunWriter, Snapshot
+from ..settings import Option
+
+# how a scene is discretised with this method: `sphbench settings --method fdtd`
+SETTINGS = (
+    Option("dx", "number", doc="grid spacing [m]", positive=True),
+    Option("dt", "number", None, "time step [s]; default: half the CFL limit",
+           positive=True, optional=True),
+    Option("c", "number", None, "wave speed override [m/s]; default from the medium",
+           positive=True, optional=True),
+    Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
+)
+
 
 AXES = "xyz"
 CFL = {1: 1.0, 2: 0.5, 3: 0.4156}      # max c dt / dx of the alternating MacCormack scheme

@@ -96,6 +96,22 @@ import pandas as pd
 
 from ..errors import ConfigError, UnstableRunError
 from ..result import Result, RunWriter, Snapshot
+from ..settings import Option
+
+# how a scene is discretised with this method: `sphbench settings --method kwave`
+SETTINGS = (
+    Option("dx", "number", doc="grid spacing [m] (cell-centred grid)", positive=True),
+    Option("dt", "number", None, "largest time step [s]; default cfl * dx / c; shrunk so "
+           "that every snapshot is a whole step", positive=True, optional=True),
+    Option("cfl", "number", 0.3, "c dt / dx when dt is not given (limit 2 / (pi sqrt(dim)))",
+           positive=True),
+    Option("c", "number", None, "wave speed override [m/s]; default from the medium",
+           positive=True, optional=True),
+    Option("interpolation", "string", "spectral", "line and probe sampling: trigonometric "
+           "(band-limited) or multilinear", choices=("spectral", "linear")),
+    Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
+)
+
 
 AXES = "xyz"
 DEFAULT_CFL = 0.3

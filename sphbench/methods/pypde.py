@@ -75,6 +75,25 @@ import pandas as pd
 
 from ..errors import ConfigError, UnstableRunError
 from ..result import Result, RunWriter, Snapshot
+from ..settings import Option
+
+# how a scene is discretised with this method: `sphbench settings --method pypde`
+SETTINGS = (
+    Option("dx", "number", doc="cell size [m] (cell-centred py-pde CartesianGrid)",
+           positive=True),
+    Option("dt", "number", None, "largest time step [s]; default: half the stability "
+           "limit; shrunk so that every snapshot is a whole step", positive=True,
+           optional=True),
+    Option("stepper", "string", "runge-kutta", "py-pde fixed-step solver (euler and "
+           "adams-bashforth are refused: unstable for the wave equation)",
+           choices=("runge-kutta", "euler", "adams-bashforth")),
+    Option("backend", "string", "numba", "py-pde backend", choices=("numba", "numpy")),
+    Option("c", "number", None, "wave speed override [m/s]; default from the medium",
+           positive=True, optional=True),
+    Option("probe_interval", "int", 1, "steps between probe samples", positive=True),
+    Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
+)
+
 
 AXES = "xyz"
 RK4_IMAGINARY_REACH = 2.0 * math.sqrt(2.0)     # RK4 stability on the imaginary axis

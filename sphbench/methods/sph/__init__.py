@@ -1,1 +1,5 @@
-"""Weakly compressible ideal-gas SPH for acoustics: kernels assembled from the scene's effects."""
+"""SPH method: its settings schema, `check` and `run`."""
+from .settings import SETTINGS
+from .solver import check, run
+
+__all__ = ["SETTINGS", "check", "run"]

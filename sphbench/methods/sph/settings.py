@@ -1,0 +1,56 @@
+"""SPH settings: how a scene is discretised into particles and stepped."""
+from __future__ import annotations
+
+from ...settings import Option
+
+SETTINGS = (
+    Option("spacing", "number", doc="initial particle spacing s [m]", positive=True),
+    Option("h", "number", doc="smoothing length [m]", positive=True),
+    Option("kernel", "string", "cubic_spline", "smoothing kernel",
+           choices=("cubic_spline", "wendland_c2", "quintic_spline")),
+    Option("boundary", "string", "mirror", "wall treatment for rigid and piston walls: "
+           "mirror (images fill edges and corners), mirror_no_corners, "
+           "mirror_fixed_corners (fixed particles fill them), fixed_layers, repulsive "
+           "(Monaghan 1994 wall forces), adami (Adami, Hu & Adams 2012 extrapolated wall "
+           "particles on the fixed layers); see methods/sph/wall_models.py",
+           choices=("mirror", "mirror_no_corners", "mirror_fixed_corners", "fixed_layers",
+                    "repulsive", "adami")),
+    Option("fixed_layers", "int", 3, "rows of fixed particles per wall (boundary = "
+           "fixed_layers, mirror_fixed_corners, adami)", positive=True),
+    Option("repulsive_D", "number", None, "strength D [m^2/s^2] of the repulsive wall force "
+           "(boundary = repulsive); default c^2 of the medium", positive=True, optional=True),
+    Option("repulsive_r0", "number", 0.5, "range r0 of the repulsive wall force, in "
+           "spacings (boundary = repulsive); 0.5: the lattice's first row, at s/2 from the "
+           "wall, starts force-free", positive=True),
+    Option("dt", "number", None, "time step [s]; default: half the stability limit",
+           positive=True, optional=True),
+    Option("integrator", "string", "leapfrog", "time integration: leapfrog (kick-drift-"
+           "kick, one evaluation per step, the rates at the end predicted from the old ones; "
+           "acoustic modes grow by about (omega dt)^4 / 8 per step) or verlet (density and "
+           "energy advanced with the half-step velocity, then the momentum rates: two split "
+           "passes per step, acoustic modes neutral for omega dt < 2)",
+           choices=("leapfrog", "verlet")),
+    Option("alpha", "number", 0.0, "Monaghan artificial viscosity alpha", nonneg=True),
+    Option("beta", "number", 0.0, "Monaghan artificial viscosity beta", nonneg=True),
+    Option("eta2", "number", 0.01, "eta^2 / h^2 in the viscosity denominator", positive=True),
+    Option("background_pressure", "bool", False,
+           "subtract p0 in the momentum equation (p - p0)"),
+    Option("mass", "number", None, "particle mass [kg]; default rho0 * spacing^dim",
+           positive=True, optional=True),
+    Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
+    Option("gradient_correction", "bool", False, "corrected SPH: kernel gradients "
+           "(L_i + L_j) / 2 grad W with L_i the inverse moment matrix, exact for linear "
+           "fields on any arrangement and at cut supports"),
+    Option("skin", "number", 0.05, "neighbour-list skin, a fraction of the kernel support: "
+           "the list is reused until particles have moved half of it", nonneg=True),
+    Option("disorder", "number", 0.0, "random displacement of the fluid particles from the "
+           "lattice, as a fraction of the spacing (uniform in +-disorder per axis; < 0.5)",
+           nonneg=True),
+    Option("disorder_seed", "int", 0, "seed of that displacement (runs are reproducible)",
+           nonneg=True),
+    Option("relax_steps", "int", 0, "particle-shifting iterations towards uniform volume "
+           "before the run (methods/sph/relax.py), acoustic field off; 0: none", nonneg=True),
+    Option("relax_coefficient", "number", 0.25, "shift dr = -A h^2 grad C per iteration: "
+           "A in (0, 0.5] (larger steps amplify the shortest lattice modes)",
+           positive=True),
+)
