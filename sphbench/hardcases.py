@@ -17,7 +17,7 @@ from . import metrics
 from .errors import ConfigError
 from .methods import exact
 from .methods.sph.particles import FLUID, build_particles
-from .methods.sph.relax import disorder_metrics
+from .methods.sph.relax import disorder_metrics, relaxed_particles
 from .methods.sph.terms import select_terms
 from .sampling import sample_pressure
 
@@ -59,8 +59,8 @@ def relax_metrics(scene, result, t=None, ordered=None, points=None):
     st = dict(result.settings)
     kern, h, s = _geometry(result)
     terms = select_terms(scene, st)
-    raw = build_particles(scene, {**st, "relax_steps": 0}, terms)
-    relaxed = build_particles(scene, st, terms)
+    raw = build_particles(scene, st, terms)           # the lattice before relaxation
+    relaxed = relaxed_particles(scene, st, terms)
     out = {"disorder": st.get("disorder", 0.0), "relax_steps": st.get("relax_steps", 0)}
     for tag, P in (("before", raw), ("after", relaxed)):
         for k, v in disorder_metrics(P.x, P.kind, scene, kern, h, s).items():

@@ -42,8 +42,7 @@ def _grid(x, p, points):
 
 
 def _shepard(result, snap, points, scene):
-    from .methods.sph.terms import select_terms
-    from .methods.sph.walls import make_ghosts
+    from .methods.sph.boundary import treatment
     st = result.settings
     kern, h = st["kernel"], st["h"]
     dim = points.shape[1]
@@ -54,10 +53,10 @@ def _shepard(result, snap, points, scene):
         m0 = st["mass"] if st.get("mass") is not None else scene.medium.rho0 * st["spacing"] ** dim
         mass = np.full(len(rho), m0)
     x, p = snap.x, snap.p
-    terms = select_terms(scene, st)
-    if terms.mirror_walls or terms.periodic:
+    wall = treatment(scene, st)
+    if wall.has_ghosts:
         fixed = snap.extra["kind"] != 0 if "kind" in snap.extra else None
-        gx, _, src = make_ghosts(x, snap.v, scene, terms, support(kern) * h, snap.t, fixed)
+        gx, _, src = wall.ghosts(x, snap.v, support(kern) * h, snap.t, fixed)
         x = np.concatenate([x, gx])
         p = np.concatenate([p, p[src]])
         rho = np.concatenate([rho, rho[src]])

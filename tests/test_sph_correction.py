@@ -8,7 +8,6 @@ from sphbench.methods import exact
 from sphbench.methods.sph import solver
 from sphbench.methods.sph.reference import correction_numpy
 from sphbench.methods.sph.rhs import n_moments
-from sphbench.methods.sph.walls import make_ghosts
 from sphbench.scene import load_scene
 from sphbench.settings import resolve
 
@@ -81,7 +80,7 @@ def test_mirror_ghosts_carry_the_reflected_correction():
     lc = pl.cols[5]
     L_list = pl.rec[:, lc:lc + n_moments(2)]
     # a wider image set: every ghost within one support of the wall has a full neighbourhood
-    gx, gv, gs = make_ghosts(P.x, P.v, sc, sysm.terms, 2 * sysm.radius, 0.0)
+    gx, gv, gs = sysm.wall.ghosts(P.x, P.v, 2 * sysm.radius, 0.0)
     X = np.concatenate([P.x, gx])
     idx = np.concatenate([np.arange(P.n), gs])
     full = correction_numpy(X, P.rho[idx], P.m[idx], np.ones(len(X), bool),

@@ -22,7 +22,8 @@ from sphbench import hardcases
 from sphbench.analyses.pulse_2d import common_grid
 from sphbench.errors import ConfigError
 from sphbench.methods.sph import relax, solver
-from sphbench.methods.sph.particles import FIXED, FLUID, build_particles
+from sphbench.methods.sph.particles import FIXED, FLUID
+from sphbench.methods.sph.relax import relaxed_particles
 from sphbench.methods.sph.terms import select_terms
 from sphbench.scene import load_scene
 from sph_helpers import box_scene, sph_settings
@@ -44,7 +45,7 @@ def _settings(d, steps=0, **kw):
 
 
 def _build(scene, st):
-    return build_particles(scene, st, select_terms(scene, st))
+    return relaxed_particles(scene, st, select_terms(scene, st))
 
 
 def test_shift_is_minus_the_kernel_sum_gradient_of_the_numpy_reference():

@@ -1,5 +1,5 @@
 """Monaghan repulsive walls and Adami's generalised wall boundary (sph.boundary = "repulsive",
-"adami"; sphbench/methods/sph/wall_models.py): the kernels against numpy references, the
+"adami"; sphbench/methods/sph/boundary/repulsive.py, adami.py): the kernels against numpy references, the
 Adami extrapolation against exact fields, and both treatments on the 1-D piston.
 
 Measured (1-D piston, studies/scenes/piston-1d.toml, spacing 1 mm, h = 1.3 mm, dt = 0.5 us;
@@ -28,7 +28,9 @@ from sphbench.analyses.boundary_noise import fronts
 from sphbench.errors import ConfigError, UnstableRunError
 from sphbench.kernels import KERNELS, sigma, support
 from sphbench.methods import exact
-from sphbench.methods.sph import solver, wall_models as W
+from sphbench.methods.sph import solver
+from sphbench.methods.sph.boundary import adami as A, repulsive as R, treatment
+from sphbench.methods.sph.boundary.planes import solid_planes
 from sphbench.methods.sph.integrate import drift, kick, predict
 from sphbench.methods.sph.particles import FIXED, FLUID, build_particles
 from sphbench.methods.sph.terms import select_terms
@@ -45,33 +47,33 @@ PISTON = ROOT / "studies" / "scenes" / "piston-1d.toml"
 def test_repulsive_kernel_matches_numpy(dim):
     rng = np.random.default_rng(dim)
     scene = box_scene(dim, "rigid", profile={"profile": "rest"}, length=0.01)
-    ax, xw, sg = W.solid_planes(scene, 0.0)
+    ax, xw, sg = solid_planes(scene, 0.0)
     assert len(ax) == 2 * dim
     x = rng.uniform(-2e-4, 0.0102, (400, dim))       # some past the walls (clamped force)
     active = rng.random(400) > 0.2
     r0, D = 1e-3, 1.4e5
     acc = rng.normal(size=(400, dim))
-    ref = acc + W.repulsive_acc_numpy(x, active, ax, xw, sg, r0, D)
-    W.repulsive_acc(x, active, ax, xw, sg, r0, D, acc)
+    ref = acc + R.repulsive_acc_numpy(x, active, ax, xw, sg, r0, D)
+    R.repulsive_acc(x, active, ax, xw, sg, r0, D, acc)
     assert np.allclose(acc, ref, rtol=1e-12, atol=0.0)
-    assert np.abs(W.repulsive_acc_numpy(x, active, ax, xw, sg, r0, D)).max() > 1e6
+    assert np.abs(R.repulsive_acc_numpy(x, active, ax, xw, sg, r0, D)).max() > 1e6
 
 
 def test_repulsive_force_is_minus_the_potential_gradient():
     scene = box_scene(1, "rigid", profile={"profile": "rest"}, length=0.01)
-    ax, xw, sg = W.solid_planes(scene, 0.0)
+    ax, xw, sg = solid_planes(scene, 0.0)
     r0, D = 1e-3, 1.4e5
     x = np.array([[2e-4], [5e-4], [9e-4], [0.0095], [0.0099]])
     on = np.ones(len(x), dtype=bool)
     e = 1e-9
-    grad = (W.repulsive_potential(x + e, on, ax, xw, sg, r0, D)
-            - W.repulsive_potential(x - e, on, ax, xw, sg, r0, D)) / (2 * e)
-    f = W.repulsive_acc_numpy(x, on, ax, xw, sg, r0, D)[:, 0]
+    grad = (R.repulsive_potential(x + e, on, ax, xw, sg, r0, D)
+            - R.repulsive_potential(x - e, on, ax, xw, sg, r0, D)) / (2 * e)
+    f = R.repulsive_acc_numpy(x, on, ax, xw, sg, r0, D)[:, 0]
     assert np.allclose(-grad, f, rtol=1e-5)
     # zero force and potential at and beyond r0 (the lattice's row at r0 starts force-free)
     far = np.array([[r0], [2 * r0]])
-    assert not W.repulsive_acc_numpy(far, on[:2], ax, xw, sg, r0, D).any()
-    assert not W.repulsive_potential(far, on[:2], ax, xw, sg, r0, D).any()
+    assert not R.repulsive_acc_numpy(far, on[:2], ax, xw, sg, r0, D).any()
+    assert not R.repulsive_potential(far, on[:2], ax, xw, sg, r0, D).any()
 
 
 @pytest.mark.parametrize("kernel", list(KERNELS))
@@ -86,8 +88,8 @@ def test_wall_sums_match_brute_force(kernel, dim):
     wall = np.ascontiguousarray(x[:, 0] < 0.3)
     h, kap = 0.12, support(kernel)
     sig = sigma(kernel, dim)
-    got = W.wall_sums(x, v, rho, p, wall, h, kap, sig, KERNELS[kernel])
-    ref = W.wall_sums_numpy(x, v, rho, p, wall, h, kap, sig, kernel)
+    got = A.wall_sums(x, v, rho, p, wall, h, kap, sig, KERNELS[kernel])
+    ref = A.wall_sums_numpy(x, v, rho, p, wall, h, kap, sig, kernel)
     for g, r in zip(got, ref):
         scale = np.abs(r).max()
         assert scale > 0 and np.abs(g - r).max() <= 1e-12 * scale
@@ -102,18 +104,19 @@ def _adami_box(dim, **kw):
     terms = select_terms(scene, st)
     parts = build_particles(scene, st, terms)
     fixed = parts.kind == FIXED
-    aw = W.AdamiWalls(scene, parts, fixed, st["h"], support(st["kernel"]),
+    aw = A.AdamiWalls(scene, parts, fixed, st["h"], support(st["kernel"]),
                       sigma(st["kernel"], dim), KERNELS[st["kernel"]])
     return scene, st, terms, parts, fixed, aw
 
 
 def test_adami_flags_and_layers():
     scene, st, terms, parts, fixed, _ = _adami_box(2)
-    assert terms.adami_walls and terms.fixed_layers and not terms.mirror_walls
+    names = terms.names()
+    assert "adami_walls" in names and "fixed_layers" in names and "mirror_walls" not in names
     assert "adami_walls" in terms.names() and "fixed_layers" in terms.names()
     assert fixed.sum() == 16 * 16 - 10 * 10           # three layers, corners filled
     rep = select_terms(scene, sph_settings(boundary="repulsive"))
-    assert rep.repulsive_walls and not rep.fixed_layers and "repulsive_walls" in rep.names()
+    assert "repulsive_walls" in rep.names() and "fixed_layers" not in rep.names()
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -126,7 +129,7 @@ def test_adami_uniform_state_is_copied_to_the_walls(dim):
     rho, pw, m, vw = aw.fill(parts.x, v, parts.rho, p, parts.m, np.arange(parts.n), 0.0)
     # wall particles out of every fluid particle's reach (deep in the corners) act on nothing
     # and get (p0, rho0, wall velocity)
-    seen = W.wall_sums(parts.x, v, parts.rho, p, fixed, st["h"], support(st["kernel"]),
+    seen = A.wall_sums(parts.x, v, parts.rho, p, fixed, st["h"], support(st["kernel"]),
                        sigma(st["kernel"], dim), KERNELS[st["kernel"]])[0] > 0
     lost = fixed & ~seen
     assert lost.any() and np.all(pw[lost] == scene.medium.p0) and not vw[lost].any()
@@ -154,7 +157,7 @@ def test_adami_linear_pressure_extrapolation():
     p = med.p0 + parts.x @ G
     rho = np.full(parts.n, 1.2)
     h, kap, kid = st["h"], support(st["kernel"]), KERNELS[st["kernel"]]
-    sums = W.wall_sums(parts.x, parts.v, rho, p, fixed, h, kap, sigma(st["kernel"], 2), kid)
+    sums = A.wall_sums(parts.x, parts.v, rho, p, fixed, h, kap, sigma(st["kernel"], 2), kid)
     rows = np.flatnonzero(fixed & (sums[0] > 0))
     sums = tuple(s[rows] for s in sums)
     xw = parts.x[rows]
@@ -162,9 +165,9 @@ def test_adami_linear_pressure_extrapolation():
     no = np.zeros((rows.size, 2), dtype=bool)
     vol = np.full(rows.size, st["spacing"] ** 2)
     a_w = np.broadcast_to(-G / 1.2, (rows.size, 2))
-    _, pw, _, _, _ = W.adami_state(sums, a_w, z, no, med.p0, med.rho0, med.gamma, vol)
+    _, pw, _, _, _ = A.adami_state(sums, a_w, z, no, med.p0, med.rho0, med.gamma, vol)
     assert np.abs(pw - (med.p0 + xw @ G)).max() < 1e-10 * med.p0
-    _, pw0, _, _, _ = W.adami_state(sums, z, z, no, med.p0, med.rho0, med.gamma, vol)
+    _, pw0, _, _, _ = A.adami_state(sums, z, z, no, med.p0, med.rho0, med.gamma, vol)
     centroid = xw - sums[2] / (1.2 * sums[0][:, None])    # sum rho r W = rho (x_w - xbar) sum W
     assert np.abs(pw0 - (med.p0 + centroid @ G)).max() < 1e-10 * med.p0
     assert np.abs(pw0 - (med.p0 + xw @ G)).max() > 10.0   # not extrapolated without a_w
@@ -295,14 +298,14 @@ def test_repulsive_time_step_limit():
     # r0 = s/2, D = c^2: dt <= 2 r0 / sqrt(8) c, below the SPH limit once h > 1.77 s; the
     # default dt is half of it
     st = sph_settings(h=2e-3, dt=None, boundary="repulsive", background_pressure=True)
-    lim = W.repulsive_dt_limit(scene, st)[0]
+    lim = treatment(scene, st).dt_limit()
     assert lim == pytest.approx(2 * 5e-4 / (math.sqrt(8.0) * scene.medium.c), rel=1e-12)
     assert lim < solver.stability_limit(scene, st)
     with pytest.raises(ConfigError, match="sph.dt"):
         solver.check(scene, sph_settings(h=2e-3, dt=1.01 * lim, boundary="repulsive"))
     r = solver.run(scene, st)
     assert r.settings["dt_used"] == pytest.approx(0.5 * lim, rel=1e-12)
-    assert W.repulsive_dt_limit(scene, sph_settings())[0] == math.inf
+    assert treatment(scene, sph_settings()).dt_limit() == math.inf
 
 
 def test_adami_needs_layers_filling_the_support():

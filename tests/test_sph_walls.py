@@ -13,7 +13,6 @@ import pytest
 from sphbench.methods.sph import solver
 from sphbench.methods.sph.particles import FIXED, build_particles
 from sphbench.methods.sph.terms import select_terms
-from sphbench.methods.sph.walls import make_ghosts
 from sphbench.scene import load_scene
 from sph_helpers import box_scene, sph_settings
 
@@ -35,8 +34,7 @@ def _ghosts(boundary):
     st = sph_settings(boundary=boundary, fixed_layers=3)
     terms = select_terms(scene, st)
     parts = build_particles(scene, st, terms)
-    gx, _, src = make_ghosts(parts.x, parts.v, scene, terms, 2 * st["h"], 0.0,
-                             parts.kind == FIXED)
+    gx, _, src = terms.wall.ghosts(parts.x, parts.v, 2 * st["h"], 0.0, parts.kind == FIXED)
     return scene, parts, gx, src
 
 

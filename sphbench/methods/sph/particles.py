@@ -28,15 +28,22 @@ def lattice_counts(scene, spacing):
 
 
 def build_particles(scene, settings, terms):
-    """Fluid on the cell-centred lattice of the domain; with fixed layers, `fixed_layers` rows
-    of FIXED particles continue that lattice outside every rigid or piston wall (corners too),
-    or, for boundary "mirror_fixed_corners", only in the edge and corner regions."""
+    """The run's particles before any relaxation: `lattice` with its state (`particles_at`).
+    A run with sph.relax_steps shifts the positions in between (relax.relaxed_particles)."""
+    x, kind = lattice(scene, settings, terms.wall)
+    return particles_at(x, kind, scene, settings)
+
+
+def lattice(scene, settings, wall):
+    """(positions, kind): fluid on the cell-centred lattice of the domain, disordered by
+    sph.disorder; with a wall treatment that has fixed rows (wall.fixed_rows()), FIXED
+    particles continue that lattice outside every non-periodic wall (corners too), thinned to
+    the points wall.keep_lattice keeps."""
     s = settings["spacing"]
-    dim = scene.dim
     pad = []
-    for a in range(dim):
+    for a in range(scene.dim):
         lo_w, hi_w = scene.wall(a, "lower"), scene.wall(a, "upper")
-        nl = settings["fixed_layers"] if terms.fixed_layers else 0
+        nl = wall.fixed_rows()
         pad.append((nl if lo_w != "periodic" else 0, nl if hi_w != "periodic" else 0))
     axes = []
     for a, n in enumerate(lattice_counts(scene, s)):
@@ -46,16 +53,17 @@ def build_particles(scene, settings, terms):
     x = np.stack([g.ravel(order="F") for g in grids], axis=1)   # x fastest
     outside = (x < np.asarray(scene.lower)) | (x > np.asarray(scene.upper))
     kind = np.where(outside.any(axis=1), FIXED, FLUID).astype(np.int64)
-    if terms.fixed_corners_only:
-        # mirror images cover the faces; fixed particles only where two walls meet
-        keep = outside.sum(axis=1) != 1
+    keep = wall.keep_lattice(outside)
+    if keep is not None:
         x, kind = x[keep], kind[keep]
-
     if settings.get("disorder", 0.0) > 0:
         x = _disorder(x, kind, scene, s, settings["disorder"], settings["disorder_seed"])
-    if settings.get("relax_steps", 0) > 0:   # shift towards uniform volume, field off
-        from .relax import relax_positions
-        x = relax_positions(x, kind, scene, settings, terms)
+    return x, kind
+
+
+def particles_at(x, kind, scene, settings):
+    """Particles at positions x with the scene's initial field evaluated there."""
+    s, dim = settings["spacing"], scene.dim
     med = scene.medium
     v, p_gauge = scene.initial.fields(x, scene)
     v[kind == FIXED] = 0.0

@@ -18,7 +18,7 @@ from .neighbours import cell_sort
 from .rhs import CELL_DIV, PairKernels, _slabs, invert_moments, n_moments, \
     record_columns, visit_order
 
-from .walls import MIRROR_HI, MIRROR_LO, SHIFT_DOWN, SHIFT_UP
+from .boundary.images import MIRROR_HI, MIRROR_LO, SHIFT_DOWN, SHIFT_UP
 
 
 @functools.lru_cache(maxsize=None)

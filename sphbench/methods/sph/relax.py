@@ -1,27 +1,11 @@
 """Relaxation of disordered particles towards uniform volume, before a run.
 
 Particle shifting (Lind et al. 2012, J. Comput. Phys. 231, 1499), iterated with the acoustic
-field off: every fluid particle moves down the gradient of the kernel sum of volumes,
-
-  C_i = sum_j V_j W_ij,   dr_i = -D grad C_i,   grad C_i = sum_j V_j grad_i W_ij,   D = A h^2,
-
-which is uniform (C = const, grad C = 0) on a regular arrangement. grad C is the compiled
-momentum right-hand side (`rates.pair_rates`) at a uniform pressure: with P_i = p_i / rho_i^2
-= 1/2 for every particle and masses V_j, d v_i / dt = -sum_j V_j (P_i + P_j) grad_i W_ij =
--grad C_i, so no second pair loop is needed; walls, fixed layers and periodic images enter
-exactly as in a run (`walls.make_ghosts`). Fixed particles stay on the lattice, fluid particles
-stay a twentieth of a spacing inside rigid and piston walls, and periodic axes wrap.
-
-D = A h^2 with A <= 0.5: measured on lattices perturbed by 1e-4 s (40 iterations), A = 0.25
-keeps the perturbation below 1.5e-4 s in 1-, 2- and 3-D at h/s = 1 with all three kernels,
-while A = 0.75 amplifies the shortest modes to 0.07 s at h/s = 1 in 2-D. A lattice that is itself unstable under a positive pressure
-(the 2-D square lattice at h/s = 1.5, cubic spline) drifts slowly away from square while its
-kernel sum stays uniform. With the cubic spline, long relaxation pairs particles slowly
-(tests/test_sph_relax.py): a few tens of iterations are the useful range.
-
-A step is capped at MAX_STEP spacings, so a close pair (steep gradient) cannot jump past its
-neighbours. The initial acoustic field is evaluated afterwards at the relaxed positions
-(`particles.build_particles` calls this before it sets v, rho, u and m).
+field off: every fluid particle moves by dr_i = -A h^2 grad C_i, C_i = sum_j V_j W_ij the
+kernel sum of volumes, computed by the compiled momentum right-hand side at a uniform pressure
+with the run's walls and images (or those its treatment's `relaxation()` names). The solver
+runs it as its own step between building the lattice and setting the initial field
+(`relaxed_particles`). docs/sph-relax.md has the derivation and the measured range of A.
 """
 from __future__ import annotations
 
@@ -31,10 +15,9 @@ import numpy as np
 
 from ...errors import ConfigError
 from ...kernels import W, dWdr, kernel_id, sigma, support
-from .particles import FLUID
+from .particles import FLUID, lattice, particles_at
 from .rates import pair_rates
 from .rhs import make_rhs
-from .walls import make_ghosts
 
 MAX_STEP = 0.1   # largest shift of one iteration, in spacings
 DEFAULT_A = 0.25  # D = A h^2 (see above)
@@ -43,14 +26,12 @@ MAX_A = 0.5
 
 def _relax_terms(terms, scene):
     """The run's walls and images with every optional physics term off: P_i + P_j exactly.
-    A wall the run models without particles (a repulsive force) is mirrored here: the kernel
-    deficit at a bare wall would pull the particles onto it."""
+    The walls are those the treatment's `relaxation()` names (a wall the run models without
+    particles, a repulsive force, is mirrored: the kernel deficit at a bare wall would pull
+    the particles onto it)."""
     off = {f: False for f in ("artificial_viscosity", "background_pressure",
                               "gradient_correction") if hasattr(terms, f)}
-    solid = any(w in ("rigid", "piston") for w in scene.walls.values())
-    if solid and not terms.fixed_layers and not terms.mirror_walls:
-        off.update(mirror_walls=True, mirror_corners=True)
-    return dataclasses.replace(terms, **off)
+    return dataclasses.replace(terms, wall=terms.wall.relaxation(), **off)
 
 
 def check(scene, settings):
@@ -73,8 +54,8 @@ def shift_direction(x, kind, scene, settings, terms):
     fixed = kind != FLUID
     n = x.shape[0]
     X = x
-    if rt.mirror_walls or rt.periodic:   # images at the walls' t = 0 positions
-        gx, _, _ = make_ghosts(x, np.zeros_like(x), scene, rt, support(kern) * h, 0.0, fixed)
+    if rt.wall.has_ghosts:   # images at the walls' t = 0 positions
+        gx, _, _ = rt.wall.ghosts(x, np.zeros_like(x), support(kern) * h, 0.0, fixed)
         X = np.concatenate([x, gx])
     total = X.shape[0]
     ones = np.ones(total)
@@ -124,6 +105,15 @@ def relax_positions(x, kind, scene, settings, terms, steps=None, coefficient=Non
         x[fluid] += dr[fluid]
         _keep_inside(x, fluid, scene, s)
     return x
+
+
+def relaxed_particles(scene, settings, terms):
+    """The run's particles: the lattice (`particles.lattice`), shifted by sph.relax_steps
+    iterations when there are any, then the initial field at the final positions."""
+    x, kind = lattice(scene, settings, terms.wall)
+    if settings.get("relax_steps", 0) > 0:   # shift towards uniform volume, field off
+        x = relax_positions(x, kind, scene, settings, terms)
+    return particles_at(x, kind, scene, settings)
 
 
 # ---------------------------------------------------------------- how disordered a set is

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from ...settings import Option
+from . import boundary
 
 SETTINGS = (
     Option("spacing", "number", doc="initial particle spacing s [m]", positive=True),
@@ -9,19 +10,9 @@ SETTINGS = (
     Option("kernel", "string", "cubic_spline", "smoothing kernel",
            choices=("cubic_spline", "wendland_c2", "quintic_spline")),
     Option("boundary", "string", "mirror", "wall treatment for rigid and piston walls: "
-           "mirror (images fill edges and corners), mirror_no_corners, "
-           "mirror_fixed_corners (fixed particles fill them), fixed_layers, repulsive "
-           "(Monaghan 1994 wall forces), adami (Adami, Hu & Adams 2012 extrapolated wall "
-           "particles on the fixed layers); see methods/sph/wall_models.py",
-           choices=("mirror", "mirror_no_corners", "mirror_fixed_corners", "fixed_layers",
-                    "repulsive", "adami")),
-    Option("fixed_layers", "int", 3, "rows of fixed particles per wall (boundary = "
-           "fixed_layers, mirror_fixed_corners, adami)", positive=True),
-    Option("repulsive_D", "number", None, "strength D [m^2/s^2] of the repulsive wall force "
-           "(boundary = repulsive); default c^2 of the medium", positive=True, optional=True),
-    Option("repulsive_r0", "number", 0.5, "range r0 of the repulsive wall force, in "
-           "spacings (boundary = repulsive); 0.5: the lattice's first row, at s/2 from the "
-           "wall, starts force-free", positive=True),
+           f"{boundary.summary()}; see docs/sph-walls.md",
+           choices=boundary.TREATMENTS.keys()),   # live: a registered treatment is a choice
+    *boundary.options(),
     Option("dt", "number", None, "time step [s]; default: half the stability limit",
            positive=True, optional=True),
     Option("integrator", "string", "leapfrog", "time integration: leapfrog (kick-drift-"

@@ -24,13 +24,14 @@ import pandas as pd
 from ...errors import ConfigError, UnstableRunError
 from ...kernels import kernel_id, sigma, support
 from ...result import Result, RunWriter, Snapshot
-from .particles import FIXED, FLUID, build_particles, lattice_counts
+from .particles import FIXED, FLUID, lattice_counts
 from .integrate import drift, kick, max_displacement, predict
 from .rates import PairList, pair_rates
 from .rhs import PARALLEL_MIN, make_rhs, sample_candidates, shepard_sample
+from .boundary import treatment
+from .boundary.planes import wall_positions
+from .relax import check as check_relax, relaxed_particles
 from .terms import select_terms
-from .walls import ghost_codes, make_ghosts, wall_positions
-from . import wall_models
 
 CFL = 0.4          # dt <= CFL * h / (c + v_max): the limit `check` enforces
 H_OVER_S_MAX = 8.0
@@ -83,20 +84,8 @@ def check(scene, settings):
                           "equation puts a force of order p0 (rho2/rho1 - 1) / h on the "
                           "particles at rest beside a density jump")
     if settings.get("relax_steps", 0) > 0:
-        from .relax import check as check_relax
         check_relax(scene, settings)
-    terms = select_terms(scene, settings)
-    if terms.fixed_layers and settings["fixed_layers"] * s < radius * (1 - 1e-9):
-        need = math.ceil(radius / s - 1e-9)
-        raise ConfigError(src, "sph.fixed_layers", settings["fixed_layers"],
-                          f"too few layers to fill the kernel support {radius:.4g} m: "
-                          f"need >= {need} at spacing {s}")
-    wall_dt, d0, k = wall_models.repulsive_dt_limit(scene, settings)
-    if dt is not None and dt > wall_dt * (1 + 1e-12):
-        raise ConfigError(src, "sph.dt", dt, f"must be <= {wall_dt:.4g} s for the repulsive "
-                          f"walls: their force is a spring of stiffness {k:.4g} 1/s^2 at the "
-                          f"first row's distance {d0:.4g} m, and the leapfrog needs dt sqrt(k) "
-                          f"<= 2 (or lower sph.repulsive_D, or raise sph.repulsive_r0)")
+    treatment(scene, settings).validate()
 
 
 class _NotFinite(Exception):
@@ -109,7 +98,10 @@ class _System:
     def __init__(self, scene, settings):
         self.scene, self.settings = scene, settings
         self.terms = select_terms(scene, settings)
-        self.parts = build_particles(scene, settings, self.terms)
+        self.wall = self.terms.wall
+        # lattice, then the relaxation step (relax_steps > 0), then the initial field
+        self.parts = relaxed_particles(scene, settings, self.terms)
+        self.wall.attach(self.parts)
         self.h = settings["h"]
         self.kid = kernel_id(settings["kernel"])
         self.kappa = support(settings["kernel"])
@@ -124,7 +116,6 @@ class _System:
         self.gamma, self.p0 = scene.medium.gamma, scene.medium.p0
         self.fixed = self.parts.kind == FIXED
         self.fixed_idx = np.flatnonzero(self.fixed)
-        self.has_ghosts = self.terms.mirror_walls or self.terms.periodic
         self.identity = np.arange(self.parts.n)
         # fixed layers beyond a piston move with it
         self.piston_fixed = []
@@ -135,15 +126,7 @@ class _System:
             self.piston_fixed.append((pist, beyond))
         self.pairs = 0
         self.periodic_axes = [a for a in range(scene.dim) if scene.wall(a, "lower") == "periodic"]
-        # Adami walls: the fixed particles' state is extrapolated from the fluid at every
-        # evaluation (not integrated); lines and probes are sampled from the fluid only
-        self.adami = (wall_models.AdamiWalls(scene, self.parts, self.fixed, self.h, self.kappa,
-                                             self.sig, self.kid)
-                      if self.terms.adami_walls else None)
-        self.sample_m = np.where(self.fixed, 0.0, self.parts.m) if self.adami else self.parts.m
-        if self.terms.repulsive_walls:
-            self.repulsive = (settings["repulsive_r0"] * settings["spacing"],
-                              wall_models.repulsive_strength(settings, scene.medium))
+        self.sample_m = self.wall.sample_mass(self.parts.m)
 
     # ------------------------------------------------------------------ evaluation
     def pressure(self, rho, u):
@@ -154,8 +137,7 @@ class _System:
         drho and du only, part 2: acc only; the others are zero)."""
         p = self.pressure(rho, u)
         m = self.parts.m
-        if self.adami is not None:     # fixed particles only: no ghosts in the sums
-            rho, p, m, v = self.adami.fill(x, v, rho, p, m, self.identity, t)
+        rho, p, m, v = self.wall.before_rates(x, v, rho, p, m, t)
         wpos, wvel = self._wall_arrays(t)
         if self.plist is None or not self._list_valid(x, wpos):
             self._build_list(x, v, t, wpos)
@@ -167,13 +149,7 @@ class _System:
         self.pairs += pairs
         if self.fixed_idx.size:
             acc[self.fixed_idx] = 0.0
-            if self.adami is not None:     # the wall state is refilled, not integrated
-                drho[self.fixed_idx] = 0.0
-                du[self.fixed_idx] = 0.0
-        if self.terms.repulsive_walls and part != 1:
-            r0, D = self.repulsive
-            ax, xw, sg = wall_models.solid_planes(self.scene, t)
-            wall_models.repulsive_acc(x, ~self.fixed, ax, xw, sg, r0, D, acc)
+        self.wall.after_rates(x, drho, acc, du, t, part)
         # sampled (probes, lines) before the next drift moves x
         self._last = self.plist.sorted_sources()
         return drho, acc, du
@@ -195,12 +171,12 @@ class _System:
         them from the current state without a new search."""
         n = x.shape[0]
         reach = self.radius * (1.0 + self.skin)
-        if self.has_ghosts:
-            gx, gv, gsrc = make_ghosts(x, v, self.scene, self.terms, reach, t, self.fixed)
+        if self.wall.has_ghosts:
+            gx, gv, gsrc = self.wall.ghosts(x, v, reach, t, self.fixed)
             X = np.concatenate([x, gx])
             src = np.concatenate([self.identity, gsrc])
             code = np.concatenate([np.zeros((n, self.scene.dim), dtype=np.int8),
-                                   ghost_codes(x, gx, gsrc, self.scene, self.terms)])
+                                   self.wall.ghost_codes(x, gx, gsrc)])
         else:
             X, src, code = x, None, None
         self.plist = PairList(self.rhs, self.h, self.kappa, self.skin).build(X, n, src, code)
@@ -279,9 +255,7 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
              + ("" if sysm.terms.background_pressure or scene.dim == 1 else
                 " with full pressure (a square lattice under p0 can be unstable; try "
                 "sph.background_pressure=true)")
-             + (f", wall treatment '{st['boundary']}'"
-                if sysm.terms.mirror_walls or sysm.terms.fixed_layers
-                or sysm.terms.repulsive_walls else "")
+             + sysm.wall.guard_text()
              + (f", a density jump of {_density_ratio(scene):.3g} between [[media]] (the "
                 "light particles beside heavy ones form a stiff mode: the rest state grows "
                 "from a jump of about 10 up, whatever dt; sphbench.methods.sph.spectrum)"
@@ -296,7 +270,6 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
         return f"non-positive density or energy at particle {i} (x = {x[i].tolist()}); {cause}"
     fluid = sysm.parts.kind == FLUID
     s = st["spacing"]
-    from .walls import wall_positions
     walls = wall_positions(scene, t)
     for a in range(scene.dim):
         if scene.wall(a, "lower") == "periodic":
@@ -334,7 +307,7 @@ def warmup(scene, settings, n_particles=0):
     x = lo + L * np.random.default_rng(0).random((8, dim))
     v = np.zeros_like(x)
     h = 0.1 * float(L.min())
-    gx, gv, gsrc = make_ghosts(x, v, scene, terms, support(kern) * h, 0.0)
+    gx, gv, gsrc = terms.wall.ghosts(x, v, support(kern) * h, 0.0)
     X, V = np.concatenate([x, gx]), np.concatenate([v, gv])
     ones = np.ones(len(X))
     for par in (False, True) if n_particles >= PARALLEL_MIN else (False,):
@@ -345,8 +318,7 @@ def warmup(scene, settings, n_particles=0):
     cstart, cand = sample_candidates(x[:1], X, support(kern) * h)
     shepard_sample(x[:1].copy(), X, np.arange(len(X)), cstart, cand, ones, ones, ones, h,
                    support(kern), 1.0, kernel_id(kern))
-    if terms.repulsive_walls or terms.adami_walls:
-        wall_models.warmup(dim, kernel_id(kern))
+    terms.wall.warmup()
     z = np.zeros(len(x))
     kick(v, z, z.copy(), v.copy(), z.copy(), z.copy(), 0.0)
     predict(v, z, z, v, z, z, 0.0, v.copy(), z.copy(), z.copy())
@@ -371,7 +343,7 @@ def run(scene, settings, out_dir=None, progress=False):
     check(scene, settings)
     settings = dict(settings)
     dt = settings["dt"] if settings["dt"] is not None else 0.5 * min(
-        stability_limit(scene, settings), wall_models.repulsive_dt_limit(scene, settings)[0])
+        stability_limit(scene, settings), treatment(scene, settings).dt_limit())
     settings["dt_used"] = dt
     sysm = _System(scene, settings)
     compile_time = warmup(scene, settings, sysm.parts.n)

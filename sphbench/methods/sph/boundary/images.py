@@ -1,39 +1,20 @@
-"""Wall treatments: mirror particles and periodic images, made fresh at every evaluation.
+"""Ghost particles: mirror images about rigid and piston walls, periodic images.
 
-Each ghost copies the state of a source particle (density, energy, mass); only its position
-and velocity differ:
-  mirror   x' = 2 x_w - x, normal velocity v_n' = 2 v_w - v_n (v_w = 0 for a rigid wall, the
-           piston's velocity for a moving one), tangential velocity unchanged;
-  periodic x' = x +- L, same velocity.
-Axes are treated one after the other. Boundary "mirror" images the real particles and the
-ghosts made so far, so edge and corner regions fill with images of images; "mirror_no_corners"
-(the paper's second approach) images real particles only and leaves those regions empty;
-"mirror_fixed_corners" (its third) does the same and fills them with fixed particles
-(`particles.build_particles`).
+Each ghost copies the state of a source particle and differs only in position and velocity
+(mirror: x' = 2 x_w - x, v_n' = 2 v_w - v_n; periodic: x' = x +- L); axes are imaged one after
+the other, with or without images of images in edges and corners. docs/sph-walls.md has the
+rules; the treatments in this package decide which images a run has.
 """
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
 
+from .planes import wall_positions
+
 
 # how a ghost is made from its source along one axis (rates.py remakes ghosts with these)
 NONE, MIRROR_LO, MIRROR_HI, SHIFT_UP, SHIFT_DOWN = 0, 1, 2, 3, 4
-
-
-def wall_positions(scene, t):
-    """Current position and normal velocity of each wall: {(axis, end): (x_w, v_w)}."""
-    out = {}
-    for a in range(scene.dim):
-        for end, base in (("lower", scene.lower[a]), ("upper", scene.upper[a])):
-            side = f"{'xyz'[a]}_{end}"
-            piston = scene.piston_on(side)
-            if piston is None:
-                out[(a, end)] = (base, 0.0)
-            else:
-                sgn = piston.inward
-                out[(a, end)] = (base + sgn * piston.displacement(t), sgn * piston.velocity(t))
-    return out
 
 
 @nb.njit(cache=True)
@@ -91,30 +72,32 @@ def _selected(xa, end, periodic, lo, hi, radius):
     return (xa - lo) < radius if end == 0 else -1.0 * (xa - hi) < radius
 
 
-def make_ghosts(x, v, scene, terms, radius, t, fixed=None):
-    """Ghost positions, velocities and the index of each ghost's real source particle.
+def make_ghosts(x, v, scene, radius, t, fixed=None, mirror=False, corners=True):
+    """Ghost positions, velocities and the index of each ghost's real source particle:
+    periodic images along periodic axes, and with `mirror` mirror images about the rigid and
+    piston walls (with `corners` also of the ghosts made so far, so edges and corners fill).
     `fixed` (bool per real particle) marks fixed particles, which mirrors do not image."""
     x = np.ascontiguousarray(x, dtype=float)
     v = np.ascontiguousarray(v, dtype=float)
     gx, gv, gs = x[:0], v[:0], np.zeros(0, dtype=np.int64)
     none = np.zeros(x.shape[0], dtype=np.bool_)
     skip = none if fixed is None else np.ascontiguousarray(fixed, dtype=np.bool_)
-    walls = wall_positions(scene, t) if terms.mirror_walls else None
+    walls = wall_positions(scene, t) if mirror else None
     for a in range(scene.dim):
         if scene.wall(a, "lower") == "periodic":
             L = scene.length[a]
             gx, gv, gs = _images(x, v, gx, gv, gs, a, True, scene.lower[a] + radius,
                                  scene.upper[a] - radius, float(L), float(-L), radius, True,
                                  none)
-        elif terms.mirror_walls:
+        elif mirror:
             (xlo, vlo), (xhi, vhi) = walls[(a, "lower")], walls[(a, "upper")]
             gx, gv, gs = _images(x, v, gx, gv, gs, a, False, float(xlo), float(xhi),
-                                 float(vlo), float(vhi), float(radius), terms.mirror_corners,
+                                 float(vlo), float(vhi), float(radius), corners,
                                  skip)
     return gx, gv, gs
 
 
-def ghost_codes(x, gx, gsrc, scene, terms):
+def ghost_codes(x, gx, gsrc, scene, mirror=False):
     """Per-axis transform that makes each ghost from its source (see rates.py): NONE,
     MIRROR_LO / MIRROR_HI about the lower / upper wall, SHIFT_UP / SHIFT_DOWN by +L / -L. Each axis images a
     particle at most once, so the transforms of the axes compose independently."""
@@ -127,7 +110,7 @@ def ghost_codes(x, gx, gsrc, scene, terms):
             L = scene.length[a]
             code[diff > 0.5 * L, a] = SHIFT_UP
             code[diff < -0.5 * L, a] = SHIFT_DOWN
-        elif terms.mirror_walls:
+        elif mirror:
             # a mirror image lies beyond its wall: below the source for the lower wall
             code[diff < 0.0, a] = MIRROR_LO
             code[diff > 0.0, a] = MIRROR_HI
