@@ -12,7 +12,6 @@ import numpy as np
 
 from .planes import wall_positions
 
-
 # how a ghost is made from its source along one axis (rates.py remakes ghosts with these)
 NONE, MIRROR_LO, MIRROR_HI, SHIFT_UP, SHIFT_DOWN = 0, 1, 2, 3, 4
 
@@ -99,8 +98,8 @@ def make_ghosts(x, v, scene, radius, t, fixed=None, mirror=False, corners=True):
 
 def ghost_codes(x, gx, gsrc, scene, mirror=False):
     """Per-axis transform that makes each ghost from its source (see rates.py): NONE,
-    MIRROR_LO / MIRROR_HI about the lower / upper wall, SHIFT_UP / SHIFT_DOWN by +L / -L. Each axis images a
-    particle at most once, so the transforms of the axes compose independently."""
+    MIRROR_LO / MIRROR_HI about the lower / upper wall, SHIFT_UP / SHIFT_DOWN by +L / -L. Each
+    axis images a particle at most once, so the transforms of the axes compose independently."""
     dim = scene.dim
     code = np.zeros((gx.shape[0], dim), dtype=np.int8)
     src = x[gsrc]
