@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from sphbench.errors import ConfigError
-from sphbench.methods import exact
+from sphbench import exact
+from sphbench.methods import exact as exact_method
 from sphbench.result import load_result
 from sphbench.scene import load_scene, scene_from_dict
 
@@ -153,7 +154,7 @@ def test_periodic_standing_mode_needs_even_mode_numbers():
     np.testing.assert_allclose(exact.pressure(scene, shift, 0.3), exact.pressure(scene, x, 0.3),
                                atol=1e-12)
     with pytest.raises(ConfigError) as err:
-        exact.check(box(2, (2, 1), walls="periodic"), {})
+        exact_method.check(box(2, (2, 1), walls="periodic"), {})
     assert err.value.key == "initial.profile" and "even mode" in str(err.value)
 
 
@@ -168,11 +169,11 @@ def test_scene_without_exact_solution_is_refused_before_any_work(tmp_path):
         "walls": {"x_lower": "piston"}, "time": {"end": 1.0},
         "sources": [{"type": "piston", "wall": "x_lower", "history": "step", "v0": 1.0}]})
     with pytest.raises(ConfigError) as err:
-        exact.check(gauss, {"spacing": None})
+        exact_method.check(gauss, {"spacing": None})
     assert err.value.key == "initial.profile" and err.value.value == "gaussian_pressure"
     assert "no exact solution implemented" in str(err.value)
     with pytest.raises(ConfigError):
-        exact.run(gauss, {"spacing": None}, out_dir=tmp_path / "run")
+        exact_method.run(gauss, {"spacing": None}, out_dir=tmp_path / "run")
     assert not (tmp_path / "run").exists()
     # a piston on the y axis and two pistons: key "sources"
     for walls, sources in ((["y_lower"], ["y_lower"]), (["x_lower", "x_upper"],
@@ -193,7 +194,7 @@ def test_scene_without_exact_solution_is_refused_before_any_work(tmp_path):
 def test_run_writes_sampled_solution(tmp_path):
     scene = load_scene(PISTON_TOML)
     z = scene.medium.impedance
-    result = exact.run(scene, {"spacing": None}, out_dir=tmp_path)
+    result = exact_method.run(scene, {"spacing": None}, out_dir=tmp_path)
     back = load_result(tmp_path)
     assert back.meta["status"] == "ok" and back.cost["dof"] == 400
     for snap in back.snapshots:

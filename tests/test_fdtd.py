@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from sphbench.errors import ConfigError, UnstableRunError
-from sphbench.methods import exact, fdtd
+from sphbench import exact
+from sphbench.methods import fdtd
 from sphbench.result import load_result
 from sphbench.scene import load_scene, scene_from_dict
 from sphbench.settings import resolve

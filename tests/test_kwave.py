@@ -12,7 +12,8 @@ import pytest
 
 from sphbench import methods
 from sphbench.errors import ConfigError
-from sphbench.methods import exact, fdtd
+from sphbench import exact
+from sphbench.methods import fdtd
 from sphbench.methods import kwave as K
 from sphbench.result import load_result
 from sphbench.scene import scene_from_dict

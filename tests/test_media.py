@@ -2,7 +2,7 @@
 
 Scenes studies/scenes/two-media-z2.toml and two-media-z10.toml (impedance ratios Z2/Z1 = 2 and
 10: density ratios 4 and 100, same gamma and p0). Exact solution and measurement:
-sphbench.interface (R = (Z2 - Z1)/(Z2 + Z1), T = 2 Z2/(Z2 + Z1); R_measured / T_measured are
+sphbench.exact.two_media (R = (Z2 - Z1)/(Z2 + Z1), T = 2 Z2/(Z2 + Z1); R_measured / T_measured are
 least-squares amplitudes of the exact pulse shapes, allowed a shift of <= 1 width).
 
 Measured (this machine, the full scenes; 1-D runs are cheap enough not to reduce them):
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphbench import interface as I
+from sphbench.exact import two_media as I
 from sphbench.errors import ConfigError, UnstableRunError
 from sphbench.methods import exact, fdtd
 from sphbench.methods.sph import solver as sph

@@ -1,5 +1,5 @@
 """The exact mode-series solution of linear acoustics in a rigid / periodic box
-(sphbench.methods.modal) against independent solutions: d'Alembert (1-D, with images for the
+(sphbench.exact.modal) against independent solutions: d'Alembert (1-D, with images for the
 walls), the 2-D free field by Hankel transform (and its images), the 3-D radial d'Alembert
 solution, the closed-form standing mode; plus the wall conditions, the wave equation, energy
 conservation and the mode-count criterion."""
@@ -10,7 +10,9 @@ import pytest
 from numpy.polynomial.legendre import leggauss
 from scipy.special import j0, j1
 
-from sphbench.methods import exact, modal
+from sphbench import exact
+from sphbench.exact import modal
+from sphbench.methods import exact as exact_method
 from sphbench.scene import scene_from_dict
 
 GAMMA = 1.4
@@ -93,7 +95,7 @@ def test_1d_free_field_before_the_walls_is_dalembert(profile):
         scale = np.abs(p).max() + rho0 * c * np.abs(v).max()
         assert np.abs(sol.pressure(x, t) - p).max() < 1e-12 * scale
         assert np.abs(sol.velocity(x, t)[:, 0] - v).max() < 1e-12 * scale / (rho0 * c)
-        # the dispatcher in exact.py gives the same numbers
+        # the dispatcher in sphbench.exact gives the same numbers
         assert exact.kind(sc) == "box_modal"
         np.testing.assert_allclose(exact.pressure(sc, x, t), sol.pressure(x, t), rtol=0,
                                    atol=1e-15 * scale)
@@ -457,7 +459,7 @@ def test_run_samples_snapshots_lines_and_probes(tmp_path):
     sc = scene(2, "gaussian_velocity", [0.5, 0.6], 0.08, [0.3, 0.1], probes=probes, lines=lines,
                t_end=2.0)
     sc = scene_from_dict({**sc.raw, "record": {**sc.raw["record"], "snapshots": [0.0, 0.5, 2.0]}})
-    result = exact.run(sc, {"spacing": 1.0 / 40}, out_dir=tmp_path)
+    result = exact_method.run(sc, {"spacing": 1.0 / 40}, out_dir=tmp_path)
     assert result.meta["modal"]["converged"] and result.cost["dof"] == 40 * 50
     for snap in result.snapshots:
         np.testing.assert_allclose(snap.p, exact.pressure(sc, snap.x, snap.t), rtol=0,

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from sphbench.errors import ConfigError, UnstableRunError
-from sphbench.methods import exact, get, pypde
+from sphbench import exact
+from sphbench.methods import get, pypde
 from sphbench.result import load_result
 from sphbench.scene import scene_from_dict
 from sphbench.settings import resolve

@@ -1,5 +1,5 @@
 """A large-amplitude piston steepening into a shock: the exact Rankine-Hugoniot solution
-(sphbench.shock) and SPH with Monaghan artificial viscosity against it.
+(sphbench.exact.piston_shock) and SPH with Monaghan artificial viscosity against it.
 
 Scenes: studies/scenes/piston-shock-20.toml and piston-shock-60.toml (0.1 m pipe, v0 = 20 and
 60 m/s, run until the shock has crossed 66 % of it). They are small (100 particles, ~170 steps,
@@ -27,12 +27,12 @@ import numpy as np
 import pytest
 
 from sphbench.errors import ConfigError
-from sphbench.methods import exact
+from sphbench import exact
 from sphbench.methods.sph import solver
 from sphbench.scene import load_scene, scene_from_dict
 from sphbench.settings import resolve
-from sphbench.shock import (piston_shock, piston_shock_pressure, shock_errors, shock_position,
-                            shock_state)
+from sphbench.exact.piston_shock import (piston_shock, piston_shock_pressure, shock_errors,
+                                         shock_position, shock_state)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = {v: ROOT / "studies" / "scenes" / f"piston-shock-{v}.toml" for v in (20, 60)}

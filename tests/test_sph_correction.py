@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sphbench import metrics
-from sphbench.methods import exact
+from sphbench import exact
 from sphbench.methods.sph import solver
 from sphbench.methods.sph.reference import correction_numpy
 from sphbench.methods.sph.rhs import n_moments

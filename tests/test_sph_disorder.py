@@ -11,7 +11,7 @@ import pytest
 from sphbench import metrics
 from sphbench.analyses.pulse_2d import common_grid
 from sphbench.errors import ConfigError
-from sphbench.methods import exact
+from sphbench import exact
 from sphbench.methods.sph import solver
 from sphbench.methods.sph.particles import FIXED, build_particles
 from sphbench.methods.sph.terms import select_terms

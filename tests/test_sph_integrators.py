@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from sphbench import metrics
-from sphbench.methods import exact
+from sphbench import exact
 from sphbench.methods.sph import solver
 from sphbench.scene import load_scene
 from sphbench.settings import resolve

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphbench import hardcases
+from sphbench.analyses import _hardcases as hardcases
 from sphbench.analyses.pulse_2d import common_grid
 from sphbench.errors import ConfigError
 from sphbench.methods.sph import relax, solver

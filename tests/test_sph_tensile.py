@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 
-from sphbench import hardcases
+from sphbench.analyses import _hardcases as hardcases
 from sphbench.methods.sph import solver
 from sphbench.scene import load_scene
 from sph_helpers import sph_settings

@@ -27,7 +27,7 @@ from sphbench import metrics as M
 from sphbench.analyses.boundary_noise import fronts
 from sphbench.errors import ConfigError, UnstableRunError
 from sphbench.kernels import KERNELS, sigma, support
-from sphbench.methods import exact
+from sphbench import exact
 from sphbench.methods.sph import solver, wall_models as W
 from sphbench.methods.sph.integrate import drift, kick, predict
 from sphbench.methods.sph.particles import FIXED, FLUID, build_particles

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sphbench.analyses import stability
-from sphbench.hardcases import grid_scale_noise
+from sphbench.analyses._hardcases import grid_scale_noise
 from sphbench.study import load_study
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,5 +1,5 @@
 """Nonlinear steepening of a sine piston wave before the shock forms: the exact simple wave
-(sphbench.steepening) and SPH against it.
+(sphbench.exact.simple_wave) and SPH against it.
 
 Scene: studies/scenes/piston-sine-1d.toml (1.25 m pipe, f = 2 kHz, v0 = -10 m/s, M = 0.027;
 shock formation at x_s = 0.93842 m, t_s = 2.7459 ms; classical estimate 0.94066 m).
@@ -34,9 +34,9 @@ import numpy as np
 import pytest
 
 from sphbench import metrics as M
-from sphbench import steepening as S
+from sphbench.exact import simple_wave as S
 from sphbench.errors import ConfigError
-from sphbench.methods import exact
+from sphbench import exact
 from sphbench.methods.sph import solver
 from sphbench.result import Result, Snapshot
 from sphbench.scene import load_scene, scene_from_dict
@@ -126,7 +126,7 @@ def test_solves_the_euler_equations_and_the_piston_condition():
 
 @pytest.mark.parametrize("v0", [1e-3, -1e-3])
 def test_small_amplitude_is_linear_acoustics(v0):
-    """v0 -> 0: the d'Alembert piston solution (sphbench.methods.exact), the difference O(M)."""
+    """v0 -> 0: the d'Alembert piston solution (sphbench.exact.piston), the difference O(M)."""
     x = np.linspace(0.0, 1.25, 2501)
     diff = {}
     for a in (v0, 10 * v0):

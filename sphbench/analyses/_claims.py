@@ -6,7 +6,7 @@ import functools
 import tomllib
 from pathlib import Path
 
-CLAIMS = Path(__file__).resolve().parents[1] / "references" / "hahn-negrut-2010-claims.toml"
+CLAIMS = Path(__file__).resolve().parents[2] / "references" / "hahn-negrut-2010-claims.toml"
 
 
 @functools.lru_cache(maxsize=None)

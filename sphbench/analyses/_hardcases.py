@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import metrics
-from .errors import ConfigError
-from .methods import exact
-from .methods.sph.particles import FLUID, build_particles
-from .methods.sph.relax import disorder_metrics
-from .methods.sph.terms import select_terms
-from .sampling import sample_pressure
+from .. import exact, metrics
+from ..errors import ConfigError
+from ..methods import exact as exact_method
+from ..methods.sph.particles import FLUID, build_particles
+from ..methods.sph.relax import disorder_metrics
+from ..methods.sph.terms import select_terms
+from ..sampling import sample_pressure
 
 
 def _geometry(result):
@@ -69,7 +69,7 @@ def relax_metrics(scene, result, t=None, ordered=None, points=None):
     snap = result.snapshots[-1] if t is None else result.snapshot_at(t)
     out["t"] = snap.t
     if points is None:
-        points, _ = exact.sample_grid(scene, 0.5 * s)
+        points, _ = exact_method.sample_grid(scene, 0.5 * s)
     p = sample_pressure(result, snap, points, scene)
     pe = _exact_pressure(scene, points, snap.t)
     scale = float(np.max(np.abs(pe))) if pe is not None else 0.0
@@ -135,7 +135,7 @@ def grid_scale_noise(x, p, h, kernel="cubic_spline"):
     particles and on grid nodes alike (same spacing-sized h)."""
     from scipy.spatial import cKDTree
 
-    from .kernels import W, support
+    from ..kernels import W, support
     x = np.atleast_2d(np.asarray(x, dtype=float))
     if x.shape[0] == 1 and np.ndim(p) == 1 and len(p) > 1:
         x = x.T

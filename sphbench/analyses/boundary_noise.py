@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import metrics  # noqa: E402
-from ..methods import exact  # noqa: E402
+from .. import exact  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 
 NOISE = ("plateau_rms", "cross_p_rms", "transverse_rms", "plateau_error")

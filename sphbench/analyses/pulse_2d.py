@@ -4,7 +4,7 @@ Common ground: every method's gauge pressure is sampled on the same points, the 
 of the paper's 94 x 94 fluid lattice (spacing 1.875 mm) — SPH by Shepard-normalised kernel
 interpolation over its particles (fluid and fixed), grid methods by cubic interpolation on
 their own grid (`sphbench.sampling`) — and compared there with the exact cosine-mode series
-(`sphbench.methods.modal`), at every snapshot. The effective wave speed of a method is the
+(`sphbench.exact.modal`), at every snapshot. The effective wave speed of a method is the
 speed c' for which the exact solution best matches (least squares) the method's field at the
 last snapshot: what the paper did by hand when it ran its FDTD at 388 m/s.
 
@@ -24,10 +24,10 @@ import pandas as pd  # noqa: E402
 from scipy.optimize import minimize_scalar  # noqa: E402
 
 from .. import metrics  # noqa: E402
-from ..methods import exact  # noqa: E402
+from .. import exact  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 from ..sampling import sample_pressure  # noqa: E402
-from ..claims import paper_claims  # noqa: E402
+from ._claims import paper_claims  # noqa: E402
 
 COMMON_N = 94                 # the paper's fluid lattice: 94 x 94 cell centres
 TARGETS = (0.10, 0.03, 0.01)  # relative L2 errors whose cost the report gives

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import hardcases, interface, shock, steepening
+from ..exact import piston_shock, simple_wave, two_media
+from . import _hardcases as hardcases
 from ..report import failed_cases_lines, markdown_table, write_table, write_text
 
 BOUNDS_FILE = Path(__file__).resolve().parents[2] / "references" / "stability-bounds.toml"
@@ -75,12 +76,12 @@ def _noise_growth(case, result):
 
 
 def _shock(case, result):
-    err = shock.shock_errors(case.scene, case.settings["h"], result)
+    err = piston_shock.shock_errors(case.scene, case.settings["h"], result)
     return {f"{k}_err": v for k, v in err.items() if k != "plateau_particles"}
 
 
 def _steepening(case, result):
-    m = steepening.steepening_metrics(case.scene, result)
+    m = simple_wave.steepening_metrics(case.scene, result)
     return {k: m[k] for k in ("rel_l2_p_fit", "rel_l2_p_last", "x_form_est", "x_form_exact",
                               "x_form_classical", "x_form_rel_err", "x_form_rel_err_classical")}
 
@@ -92,7 +93,7 @@ def _disorder(case, result):
 
 
 def _media(case, result):
-    m = interface.rt_metrics(case.scene, result)
+    m = two_media.rt_metrics(case.scene, result)
     return {k: m[k] for k in ("R_exact", "R_measured", "R_err", "T_exact", "T_measured",
                               "T_err", "E_err")}
 

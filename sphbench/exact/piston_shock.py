@@ -30,8 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError
-from .methods.exact import _piston_setup, _piston_xi, _points
+from ..errors import ConfigError
+from .common import as_points
+from .piston import distance_from_piston, piston_setup
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,7 @@ def shock_state(gamma, rho0, p0, u_p):
 
 
 def _setup(scene):
-    piston, length = _piston_setup(scene)
+    piston, length = piston_setup(scene)
     if piston.history != "step":
         raise ConfigError(scene.source, "sources[0].history", piston.history,
                           "the exact shock needs a piston with history = 'step'")
@@ -94,7 +95,7 @@ def piston_shock_pressure(x, t, scene):
     if st.S * tau > length * (1 + 1e-12):
         raise ValueError(f"t = {t} s: the shock (S = {st.S:.6g} m/s) reached the far wall at "
                          f"t = {piston.t_start + length / st.S:.6g} s; no reflection modelled")
-    xi = _piston_xi(_points(x, scene)[:, 0], scene, piston)
+    xi = distance_from_piston(as_points(x, scene)[:, 0], scene, piston)
     out = np.where(xi < st.S * tau, st.dp, 0.0)
     return np.where(xi < piston.v0 * tau, np.nan, out)
 
@@ -105,7 +106,7 @@ def shock_errors(scene, h, result, t_mid=None):
     piston face and 10 h behind the front), and the energy gained against the piston's work
     p2 u_p t A (A the piston's area, 1 in 1-D). Fronts are where p - p0 crosses half the exact
     jump."""
-    from . import metrics
+    from .. import metrics
     S, p2, _, _ = piston_shock(scene)
     dp, v0 = p2 - scene.medium.p0, scene.pistons[0].v0
     t_end = scene.t_end

@@ -78,8 +78,9 @@ from functools import cached_property
 
 import numpy as np
 
-from .errors import ConfigError
-from .methods.exact import _piston_setup, _points
+from ..errors import ConfigError
+from .common import as_points
+from .piston import piston_setup
 
 FIT_WINDOW = 0.65     # steepening clock r up to which snapshots enter the formation fit
 
@@ -273,7 +274,7 @@ class SimpleWave:
 
 def simple_wave(scene):
     """The SimpleWave of a scene with one sine piston on x_lower / x_upper and gas at rest."""
-    piston, length = _piston_setup(scene)
+    piston, length = piston_setup(scene)
     if piston.history != "sine":
         raise ConfigError(scene.source, "sources[0].history", piston.history,
                           "the simple-wave solution needs a piston with history = 'sine'")
@@ -291,13 +292,13 @@ def simple_wave(scene):
 def velocity(x, t, scene):
     """Exact gas velocity along +x at points x ((N,) or (N, dim)); nan behind the piston face."""
     sw = simple_wave(scene)
-    return sw.inward * sw.u_xi(sw.xi(_points(x, scene)[:, 0]), t)
+    return sw.inward * sw.u_xi(sw.xi(as_points(x, scene)[:, 0]), t)
 
 
 def pressure(x, t, scene):
     """Exact gauge pressure p - p0 at points x; nan behind the piston face."""
     sw = simple_wave(scene)
-    return sw.gauge_pressure(sw.u_xi(sw.xi(_points(x, scene)[:, 0]), t))
+    return sw.gauge_pressure(sw.u_xi(sw.xi(as_points(x, scene)[:, 0]), t))
 
 
 def formation(scene):
@@ -363,7 +364,7 @@ def steepening_table(scene, result, window=FIT_WINDOW):
     where the steepest point is, and whether the snapshot enters the formation fit
     (0 < r <= window)."""
     import pandas as pd
-    from . import metrics
+    from .. import metrics
 
     sw = simple_wave(scene)
     ts = sw.formation()[1]

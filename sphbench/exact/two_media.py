@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 TAIL = math.sqrt(math.log(1e9))    # a Gaussian is below 1e-9 of its peak beyond 4.55 widths
 WINDOW = 6.0                       # measurement half-window, in widths of each pulse

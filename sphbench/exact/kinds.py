@@ -1,0 +1,59 @@
+"""Which exact solution a scene has: `kind(scene)`, or a ConfigError naming the key that rules
+every one out. The cases are described in docs/exact-solutions.md."""
+from __future__ import annotations
+
+from ..errors import ConfigError
+from . import two_media
+
+
+def _fail(scene, key, value, why):
+    raise ConfigError(scene.source, key, value, f"no exact solution implemented for {why}")
+
+
+def kind(scene):
+    """'piston', 'standing_mode', 'box_modal', 'rest' or 'interface' (a plane pulse crossing
+    into one [[media]] box: `sphbench.exact.two_media`); ConfigError if there is no exact
+    solution for this scene."""
+    prof = scene.initial.profile
+    if scene.media:
+        two_media.geometry(scene)        # ConfigError naming the key that rules it out
+        return "interface"
+    if scene.pistons:
+        walls = [p.wall for p in scene.pistons]
+        if len(scene.pistons) > 1:
+            _fail(scene, "sources", walls, "more than one piston (supported: one piston on "
+                                           "x_lower or x_upper)")
+        piston = scene.pistons[0]
+        if piston.axis != 0:
+            _fail(scene, "sources", walls, f"a piston on {piston.wall} (supported: a piston "
+                                           "on x_lower or x_upper)")
+        if prof != "rest":
+            _fail(scene, "initial.profile", prof, "a piston driving a disturbed gas "
+                                                  "(supported with a piston: profile = 'rest')")
+        far = "x_upper" if piston.wall == "x_lower" else "x_lower"
+        if scene.walls[far] != "rigid":
+            _fail(scene, "sources", walls, f"a piston with {far} = {scene.walls[far]!r} "
+                                           "(the far end must be rigid)")
+        return "piston"
+    if prof == "standing_mode":
+        mode = scene.initial.params["mode"]
+        for a in range(scene.dim):
+            lo, hi = scene.wall(a, "lower"), scene.wall(a, "upper")
+            if lo == hi == "rigid" or (lo == hi == "periodic" and mode[a] % 2 == 0):
+                continue
+            _fail(scene, "initial.profile", prof,
+                  f"a standing mode with mode[{a}] = {mode[a]} between {lo!r} and {hi!r} walls "
+                  "(each axis needs rigid walls, or periodic walls and an even mode number)")
+        return "standing_mode"
+    if prof in ("gaussian_velocity", "gaussian_pressure"):
+        for side, wall in scene.walls.items():
+            if wall not in ("rigid", "periodic"):
+                _fail(scene, f"walls.{side}", wall, f"a {prof} pulse with {side} = {wall!r} "
+                                                   "(supported: rigid or periodic walls)")
+        return "box_modal"
+    if prof == "rest":
+        return "rest"
+    _fail(scene, "initial.profile", prof, f"profile {prof!r} (supported: 'rest', "
+                                          "'standing_mode', 'gaussian_pressure', "
+                                          "'gaussian_velocity', or 'rest' with one piston on "
+                                          "axis 0)")
