@@ -1,71 +1,7 @@
-"""Exact linear acoustics in a rectangular box with rigid and/or periodic walls (1-, 2-, 3-D).
-
-    p_tt = c^2 lap p,   v_t = -grad p / rho0,   p(0) = p0,   p_t(0) = -rho0 c^2 div v0,
-
-rigid walls: dp/dn = 0 (v.n = 0); periodic axes: everything periodic.
-
-Method: expansion in the eigenfunctions of the Laplacian for these walls,
-
-    Phi_n(x) = prod_d phi_{n_d}(x_d - lower_d),   lap Phi_n = -|k_n|^2 Phi_n,
-
-with, along a rigid axis, phi_n = cos(k_n xi), k_n = n pi / L (n = 0, 1, ...), and along a
-periodic axis the real Fourier pairs cos(k xi), sin(k xi), k = 2 pi m / L, stored in the order
-c0, c1, s1, c2, s2, ... (so a count of modes is a wavenumber cut-off; it is kept odd). Mixed
-boxes (some axes rigid, some periodic) are tensor products of the two.
-
-Each mode is a harmonic oscillator of frequency omega_n = c |k_n|:
-
-    p_n(t) = A_n cos(omega t) + B_n sin(omega t) / omega           (omega = 0: A_n + B_n t)
-    P_n(t) = int_0^t p_n = A_n sin(omega t) / omega + B_n (1 - cos(omega t)) / omega^2
-                                                                  (omega = 0: A_n t + B_n t^2/2)
-
-with A_n the coefficients of p0 and B_n those of p_t(0), taken in the weak form that suits
-rigid walls: int p_t(0) Phi_n = rho0 c^2 int v0 . grad Phi_n (equal to -rho0 c^2 int div v0
-Phi_n whenever v0 . n = 0 on the walls; it is also what makes the energy below exact). A
-velocity field then never feeds the uniform mode (grad Phi_0 = 0); only a p_t(0) given directly
-with non-zero mean does, and that mode then grows linearly in time.
-
-Velocity, exactly: v(x, t) = v0(x) - grad P(x, t) / rho0 with P = int_0^t p dt'. The initial
-velocity is evaluated analytically, so its divergence-free (vortical) part -- which does not
-propagate -- stays exactly where it was; what changes is the series -sum_n P_n(t) grad Phi_n /
-rho0. Split v0 = sum_n beta_n grad Phi_n + w (beta_n = B_n / (rho0 omega_n^2), w divergence
-free and tangential at rigid walls): the propagating (potential) part is sum_n (beta_n - P_n(t)
-/ rho0) grad Phi_n, the vortical part w = v0 - sum_n beta_n grad Phi_n is constant. When only
-p_t(0) is given (no v0), the velocity is the potential one consistent with it.
-
-Coefficients. For the scene profiles (Gaussians) the integrals factor along the axes and each
-1-D integral int_lo^hi exp(-((x - x0)/w)^2) exp(i k (x - lo)) dx is evaluated in closed form
-with the Faddeeva function (scipy.special.wofz), written so that nothing cancels: the
-coefficients are exact to rounding for every mode, the Gaussian's truncation at the walls
-included, with no sampling grid. Arbitrary smooth data (callables) go through tensor
-Gauss-Legendre quadrature with more nodes than modes (spectrally accurate for smooth data).
-
-Mode count (automatic). All mode contributions to p and v are bounded by a product of per-axis
-envelopes beta_d(n) (the 1-D coefficient magnitudes). Along each axis the count N_d is the
-smallest for which the dropped envelope tail is below tol / dim of the envelope sum; the
-relative truncation error of p and v (relative to the envelope bound of the field) is then
-below tol. The envelope is computed on a range of modes that is doubled until the count
-chosen is at most half of it (for a spectrally decaying envelope the part beyond the range is
-then far below the tolerance). A Gaussian's coefficients fall like exp(-k^2 w^2 / 4), so this
-stops at k w ~ 11 (the paper's 2-D pulse: 52 cosine modes per axis); data that are not smooth
-(or, for a velocity, not tangential) at a rigid wall, or not periodic across a periodic seam
-(the scene's Gaussian is not wrapped), only converge algebraically, in which case the cap
-`max_modes` is hit, `converged` is False and a RuntimeWarning says so. `convergence(...)` is
-the independent check: it doubles the counts and reports the relative change of the fields.
-
-Evaluation: on a tensor grid (any per-axis coordinates, e.g. the cell-centred sampling grid)
-by one small matrix product per axis (the same cost as an inverse DCT at these mode counts,
-and exact at any coordinates); at arbitrary points by direct vectorised summation over the
-retained modes; at a few points over many times (probes) with a pruned flat list of modes,
-cos/sin(omega_n t) matrices and a matrix product.
-
-Energy: E = int p^2 / (2 rho0 c^2) + rho0 |v|^2 / 2 dV. By Parseval, with ||Phi_n||^2 = prod
-of the 1-D norms and int |grad Phi_n|^2 = |k_n|^2 ||Phi_n||^2,
-
-    E = sum_n ||Phi_n||^2 [p_n^2 / (2 rho0 c^2) + rho0 |k_n|^2 (beta_n - P_n / rho0)^2 / 2]
-        + rho0 (||v0||^2 - sum_n |k_n|^2 ||Phi_n||^2 beta_n^2) / 2,
-
-the last term being the kinetic energy of the vortical part (constant).
+"""Exact linear acoustics in a rectangular box with rigid and/or periodic walls (1-, 2-, 3-D):
+the series in the Laplacian's eigenfunctions, each mode advanced exactly in time, with
+closed-form coefficients for Gaussians, quadrature for other smooth data, and an automatic
+mode count. Derivation, mode-count criterion and energy: docs/modal-series.md.
 """
 from __future__ import annotations
 
@@ -616,7 +552,7 @@ def from_scene(scene, c=None, modes=None, tol=DEFAULT_TOL, max_modes=None):
         data = _GaussianData(prm["center"], prm["width"], v_amp=prm["amplitude"])
     elif prof == "standing_mode":
         # generic path (quadrature of the scene's own initial fields): an independent check of
-        # the closed form in exact.py
+        # the closed form in standing_mode.py
         def p0(x):
             return scene.initial.fields(x, scene)[1]
         data = _QuadratureData(p0=p0, v0=lambda x: scene.initial.fields(x, scene)[0])

@@ -1,27 +1,6 @@
-"""Exact piston-driven shock in an ideal gas (the large-amplitude limit of the piston scenes).
-
-A piston starting impulsively at constant speed u_p into an ideal gas at rest (gamma, rho0, p0,
-c0) drives a shock of constant speed S; between the piston face and the shock the gas is
-uniform and moves with the piston. In the shock frame the gas arrives at w0 = S and leaves at
-w2 = S - u_p; the Rankine-Hugoniot conditions
-
-  mass      rho0 S = rho2 (S - u_p)
-  momentum  p0 + rho0 S^2 = p2 + rho2 (S - u_p)^2      ->  p2 - p0 = rho0 S u_p
-  energy    h0 + S^2 / 2 = h2 + (S - u_p)^2 / 2,        h = gamma / (gamma - 1) p / rho
-
-give, with M_s = S / c0 and M_p = u_p / c0, the piston relation u_p = 2 c0 / (gamma + 1)
-(M_s - 1 / M_s) (eliminate rho2 and p2 from the energy condition), i.e. the quadratic
-M_s^2 - (gamma + 1) / 2 M_p M_s - 1 = 0, whose positive root is
-
-  S = c0 (a + sqrt(1 + a^2)),   a = (gamma + 1) / 4 M_p,
-  p2 = p0 + rho0 S u_p,   rho2 = rho0 S / (S - u_p),   u2 = u_p.
-
-Weak-shock limit (u_p -> 0): S -> c0 (1 + (gamma + 1) / 4 M_p), p2 - p0 -> rho0 c0 u_p, the
-linear step of `sphbench.methods.exact.piston_pressure`. The piston's work per unit area,
-p2 u_p t, equals the gain of kinetic plus internal energy of the shocked gas.
-
-Valid for a piston with history "step" moving into the gas (v0 > 0), until the shock reaches
-the far wall (t - t_start < L / S).
+"""Exact piston-driven shock in an ideal gas (Rankine-Hugoniot), the large-amplitude limit of
+the piston scenes, and a run's errors against it. Derivation and validity:
+docs/piston-shock.md.
 """
 from __future__ import annotations
 
@@ -102,10 +81,11 @@ def piston_shock_pressure(x, t, scene):
 
 def shock_errors(scene, h, result, t_mid=None):
     """Relative errors of a run against the exact shock: front position at the end, front speed
-    between t_mid (default half the run) and the end, plateau pressure (between 3 h behind the
-    piston face and 10 h behind the front), and the energy gained against the piston's work
-    p2 u_p t A (A the piston's area, 1 in 1-D). Fronts are where p - p0 crosses half the exact
-    jump."""
+    between t_mid (default: the snapshot nearest half the run) and the end, plateau pressure
+    (from 3 h ahead of the piston face to 10 h behind the front), and the energy gained against
+    the piston's work p2 u_p t A (A the piston's area, 1 in 1-D). Fronts are where p - p0
+    crosses half the exact jump. Positions are lab x: the piston on x_lower at x = 0, started
+    at t = 0, as in the shock scenes."""
     from .. import metrics
     S, p2, _, _ = piston_shock(scene)
     dp, v0 = p2 - scene.medium.p0, scene.pistons[0].v0

@@ -1,37 +1,6 @@
-"""A plane pulse crossing the interface between two media: exact solution and measurement.
-
-Linear acoustics, two ideal gases at the same p0 (scene [[media]]): a pulse p = A g travelling
-from medium 1 towards a plane interface splits into a reflected pulse R A g (back into medium
-1, mirrored about the interface) and a transmitted pulse T A g (into medium 2, compressed along
-the axis by c2 / c1), with
-
-    R = (Z2 - Z1) / (Z2 + Z1),    T = 2 Z2 / (Z2 + Z1) = 1 + R        (Z = rho0 c)
-
-so that pressure (1 + R = T) and normal velocity ((1 - R) / Z1 = T / Z2) are continuous.
-Energy splits as R^2 + T^2 Z1 / Z2 = 1.
-
-Scenes: profile "plane_pulse" (sphbench.scene) and exactly one [[media]] box that spans the
-domain across the pulse axis and touches one end of it along the axis; the other face of the
-box is the interface. The pulse must start in the other medium (its centre more than TAIL
-widths from the interface and from the wall) and travel towards the interface. The solution
-holds until the reflected or the transmitted pulse comes within TAIL of its widths of a wall
-(`Interface.t_valid`); after that the walls' echoes are missing from it.
-
-Measurement (`measure_rt`, `rt_metrics`) on a 1-D run at a snapshot after the crossing
-(`t_cross` <= t <= `t_valid`): in a window of +-WINDOW widths around each exact pulse,
-clipped to its medium,
-  * fit (the primary measure, R_measured and T_measured): least-squares amplitude of the
-    exact pulse shape, shifted along the axis by the best-fitting offset (R_shift, T_shift,
-    in widths of that pulse; |shift| <= 1), over A. The shift takes out an arrival-time error
-    (a wave speed error of the method, which the pulse-2d studies measure), so the amplitude
-    is the interface's; the pulse's spreading by dispersion or smoothing still lowers it;
-  * integral: int p dx / (A w sqrt(pi)) and / (A w sqrt(pi) c2 / c1) (R_integral,
-    T_integral): the zero-frequency coefficients. A consistent scheme gets these right
-    whatever its resolution (FDTD: to 1e-8 at 12 nodes per width), so they check the
-    interface conditions, not the accuracy;
-  * peak: the signed extreme pressure in the window / A (R_peak, T_peak);
-  * energy: int p^2 / (2 K) + rho0 v^2 / 2 dx in each window over the initial energy
-    (E_reflected, E_transmitted), against R^2 and T^2 Z1 / Z2.
+"""A plane pulse crossing the interface between two media: the exact reflected and transmitted
+pulses (R = (Z2 - Z1) / (Z2 + Z1), T = 1 + R) while no wall echo has come back, and R and T
+measured on a run. Scenes, validity and the measures: docs/two-media.md.
 """
 from __future__ import annotations
 
@@ -241,7 +210,7 @@ def _fit(xi, p, wq, centre, width, amp):
 
 
 def measure_rt(result, scene, t=None):
-    """R and T (fit, integral, peak and energy measures, see the module docstring) of a 1-D
+    """R and T (fit, integral, peak, energy and shape measures: docs/two-media.md) of a 1-D
     run's snapshot at t (default: the last one after the crossing and before a wall echo)."""
     geo = geometry(scene)
     if scene.dim != 1:

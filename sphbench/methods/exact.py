@@ -54,7 +54,8 @@ def sample_grid(scene, spacing=None):
 
 
 def probe_times(scene, c=None):
-    """At least 1000 samples, and at least 100 per shortest transit time or wave period."""
+    """At least 1000 samples, at least 100 per shortest transit time or wave period and 10 per
+    pulse width over c; at most 1,000,000."""
     c = exact.wave_speed(scene, c)
     scales = [min(scene.length) / c]
     scales += [1.0 / p.frequency for p in scene.pistons if p.history == "sine"]
