@@ -1,12 +1,13 @@
 """Exact linear-acoustics solutions: the piston step (paper Eq. 17) and its reflections, the
 standing mode of a box, and the refusal of scenes without an exact solution."""
+import ast
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from sphbench.errors import ConfigError
 from sphbench import exact
+from sphbench.errors import ConfigError
 from sphbench.methods import exact as exact_method
 from sphbench.result import load_result
 from sphbench.scene import load_scene, scene_from_dict
@@ -212,3 +213,25 @@ def test_run_writes_sampled_solution(tmp_path):
     # the probe at x = 0.05 m sees the step arrive at x / c, to one sample
     arrival = probes["t"][probes["p1"] > 0].iloc[0]
     assert abs(arrival - 0.05 / scene.medium.c) <= probes["t"].diff().max()
+
+
+def _imported_modules(path, package):
+    """Absolute names of every module a file imports (function-level imports included)."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = package.split(".")[:len(package.split(".")) - node.level + 1] if node.level \
+                else []
+            mod = ".".join(base + ([node.module] if node.module else []))
+            out += [mod] + [f"{mod}.{a.name}" for a in node.names]
+    return out
+
+
+def test_exact_theory_imports_no_method_and_no_analysis():
+    files = sorted((ROOT / "sphbench" / "exact").glob("*.py"))
+    assert files
+    for f in files:
+        for mod in _imported_modules(f, "sphbench.exact"):
+            assert not mod.startswith(("sphbench.methods", "sphbench.analyses")), (f.name, mod)
