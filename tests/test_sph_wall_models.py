@@ -27,7 +27,7 @@ from sphbench import metrics as M
 from sphbench.analyses.boundary_noise import fronts
 from sphbench.errors import ConfigError, UnstableRunError
 from sphbench.kernels import KERNELS, sigma, support
-from sphbench.methods import exact
+from sphbench import exact
 from sphbench.methods.sph import solver
 from sphbench.methods.sph.boundary import adami as A, repulsive as R, treatment
 from sphbench.methods.sph.boundary.planes import solid_planes

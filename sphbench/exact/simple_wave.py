@@ -1,74 +1,6 @@
 """Nonlinear steepening of a finite-amplitude sine piston wave before the shock forms: the exact
-simple-wave (Riemann) solution of an ideal gas, and metrics of how a run steepens.
-
-A piston at xi = X(tau) (xi: distance from the piston's rest position, into the gas) pushes an
-ideal gas at rest (gamma, rho0, p0, c0). The C- invariant u - 2 c / (gamma - 1) is uniform (it
-comes from the gas at rest), so c = c0 + (gamma - 1) / 2 u and the flow is isentropic:
-
-  p = p0 (c / c0)^(2 gamma / (gamma - 1)),   rho = rho0 (c / c0)^(2 / (gamma - 1)).
-
-The C+ characteristic leaving the piston face at time tau carries u = Xdot(tau) and is straight:
-
-  xi(tau, t) = X(tau) + (c0 + beta u(tau)) (t - tau),   beta = (gamma + 1) / 2.
-
-The solution at (xi, t) is the u of the characteristic through it: tau solves xi(tau, t) = xi
-(vectorised bisection; the map is monotone in tau until characteristics cross). Ahead of the
-front xi = c0 t the gas is at rest.
-
-Shock formation. Characteristics first cross where d xi / d tau = 0:
-
-  t_s(tau) = tau + (c0 + (beta - 1) u(tau)) / (beta u'(tau))           (u' > 0: compression),
-
-and the shock forms at the least t_s over the characteristics, at xi_s = xi(tau*, t_s(tau*)).
-The classical estimate x_s = c0^2 / (beta w |v0|) neglects the piston's motion and the (beta -
-1) u term. For the sine piston u = v0 sin(w tau) from its rest position:
- * v0 > 0 (compression first): t_s'(0) = 1 + (gamma - 1) / (gamma + 1) > 0, so the first
-   crossing is at the leading characteristic (tau = 0, u = 0, X = 0), where the classical
-   estimate is exact. That point is the front, where the velocity has a kink (u' jumps from 0
-   to w v0): a discretisation smooths it, and the steepening is measured on a kink.
- * v0 < 0 (rarefaction first; the scene piston-sine-1d): the front is an expansion kink and
-   the first crossing is inside the smooth wave, near the compressive zero crossing tau = T/2,
-   at w tau* = pi - gamma M + O(M^2) (M = |v0| / c0; u < 0 there, the piston withdrawn by
-   ~2 |v0| / w). Expanding t_s and xi about it,
-       x_s = x_classical (1 - (gamma + 1 + gamma^2 / 2) M^2 + O(M^3)),
-   of which -(gamma + 1) M^2 is the piston's withdrawal: -0.24 % in piston-sine-1d
-   (x_s = 0.93842 m against 0.94066 m, 1.59 mm of it the displacement). Every later cycle
-   forms its envelope at the same xi. (For v0 > 0 the later cycles leave the piston at its
-   rest position and form at x_classical (1 - gamma^2 / 2 M^2 + O(M^3)).)
-`formation` gives both, `SimpleWave.cycle_envelope` each compression's envelope.
-
-Steepening metric. Along each characteristic 1 / (-du/dxi) = beta (t_s(tau) - t), linear in t,
-so the steepest characteristic is tau* at all times and 1 / S_max(t) = beta (t_s - t) falls
-linearly to zero at formation. A run's formation time is estimated by fitting a straight line
-to the measured 1 / S_max(t_k) of the snapshots in the fit window 0 < r_k <= FIT_WINDOW, r the
-steepening clock (t - tau*) / (t_s - tau*) (r = 0 when the forming characteristic leaves the
-piston, 1 at formation), and extrapolating it to zero; the formation distance is the measured
-position of the steepest point, fitted by a line in t (it moves at ~c0), at that time. The
-window keeps the measurement away from the discretisation limit: the slope peak's full width
-at half height is ~ 2 sqrt(2) (lambda / 2 pi) (1 - r)^(3/2) (21 mm at r = 0.6, 8.5 mm at
-r = 0.8 in piston-sine-1d); nearer formation it shrinks to a few h, the measured slope
-saturates and 1 / S_max bends away from the line. The maximum is searched within a quarter
-wavelength of the exact steepest point (the compression that forms the shock), so that noise
-at a wall is not taken for it.
-The slope is measured on u_p, the velocity the simple-wave relation gives for the run's
-pressure (`SimpleWave.riemann_velocity`), not on the particle velocities: SPH velocities carry
-a lattice zig-zag (k = pi / s) that the density sum does not see (sum_j sin(pi j) W' = 0),
-started at the moving wall, and neighbour differences of it dwarf the wave's slope. For the
-exact solution u_p = u.
-
-Linear acoustics (the FDTD, k-Wave and py-pde methods) cannot steepen: 1 / S_max stays
-constant (to round-off) and the estimate is infinite or absurdly far (FDTD, dx = 1 mm: 1208 m).
-
-SPH (tests/test_steepening.py has the sweep): quintic spline, h = s, full pressure, alpha = 0
-follows the simple wave to 0.65 % (s = 1 mm) before r = 0.65 and estimates x_s to +2.9 %
-(+0.9 % at 0.5 mm, +0.3 % at 0.25 mm). The cubic spline's compressed lattice changes the sound
-speed at the wrong rate and misses x_s by 10-30 %; background-pressure subtraction clumps the
-particles in the rarefaction at the withdrawing piston; artificial viscosity delays the
-formation (alpha = 0.1: +6.6 %, 1: +106 % at s = 1 mm).
-
-Valid for one sine piston on x_lower or x_upper of a 1-D scene (or a plane wave along x) with
-the gas at rest, before formation (t - t_start < t_s) and before the front reaches the far
-wall (t - t_start < L / c0); outside that range the functions raise ValueError.
+simple-wave (Riemann) solution of an ideal gas, its shock-formation point, and metrics of how
+a run steepens. Derivation, formation estimate and validity: docs/simple-wave.md.
 """
 from __future__ import annotations
 
@@ -78,8 +10,9 @@ from functools import cached_property
 
 import numpy as np
 
-from .errors import ConfigError
-from .methods.exact import _piston_setup, _points
+from ..errors import ConfigError
+from .common import as_points
+from .piston import piston_setup
 
 FIT_WINDOW = 0.65     # steepening clock r up to which snapshots enter the formation fit
 
@@ -273,7 +206,7 @@ class SimpleWave:
 
 def simple_wave(scene):
     """The SimpleWave of a scene with one sine piston on x_lower / x_upper and gas at rest."""
-    piston, length = _piston_setup(scene)
+    piston, length = piston_setup(scene)
     if piston.history != "sine":
         raise ConfigError(scene.source, "sources[0].history", piston.history,
                           "the simple-wave solution needs a piston with history = 'sine'")
@@ -291,13 +224,13 @@ def simple_wave(scene):
 def velocity(x, t, scene):
     """Exact gas velocity along +x at points x ((N,) or (N, dim)); nan behind the piston face."""
     sw = simple_wave(scene)
-    return sw.inward * sw.u_xi(sw.xi(_points(x, scene)[:, 0]), t)
+    return sw.inward * sw.u_xi(sw.xi(as_points(x, scene)[:, 0]), t)
 
 
 def pressure(x, t, scene):
     """Exact gauge pressure p - p0 at points x; nan behind the piston face."""
     sw = simple_wave(scene)
-    return sw.gauge_pressure(sw.u_xi(sw.xi(_points(x, scene)[:, 0]), t))
+    return sw.gauge_pressure(sw.u_xi(sw.xi(as_points(x, scene)[:, 0]), t))
 
 
 def formation(scene):
@@ -363,7 +296,7 @@ def steepening_table(scene, result, window=FIT_WINDOW):
     where the steepest point is, and whether the snapshot enters the formation fit
     (0 < r <= window)."""
     import pandas as pd
-    from . import metrics
+    from .. import metrics
 
     sw = simple_wave(scene)
     ts = sw.formation()[1]
