@@ -64,9 +64,8 @@ def _prepare_out(out, force):
 
 
 def cmd_run(args):
+    from .result import ensure_saved, mark_unstable, write_scene
     from .scene import load_scene
-    from .result import write_scene
-    from .study import ensure_saved, mark_unstable
 
     scene = load_scene(args.scene)
     overrides = args.set or []
@@ -122,7 +121,7 @@ def find_study(name_or_path):
 
 
 def cmd_study(args):
-    from .study import run_study
+    from .study.run import run_study
 
     path = find_study(args.study)
     table = run_study(path, reports_dir=args.reports, cache_dir=args.cache,
@@ -142,12 +141,22 @@ def cmd_study(args):
 # sphbench bench, scenes, settings
 
 
+BENCH_COMMAND = "sphbench.bench.command"
+
+
+def _available(module):
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:      # its package is missing
+        return False
+
+
 def cmd_bench(args):
-    if importlib.util.find_spec("sphbench.bench") is None:
+    if not _available(BENCH_COMMAND):
         print("sphbench: bench is not available in this installation "
-              "(module sphbench.bench is missing)", file=sys.stderr)
+              f"(module {BENCH_COMMAND} is missing)", file=sys.stderr)
         return 2
-    rc = importlib.import_module("sphbench.bench").main(args)
+    rc = importlib.import_module(BENCH_COMMAND).main(args)
     return int(rc or 0)
 
 

@@ -14,7 +14,8 @@ A run directory holds:
                       `sphbench run` and the study runner)
 
 Every file is written atomically (temporary file, then rename); snapshots are written as they
-are produced, so a run stopped by a guard keeps what it had finished.
+are produced, so a run stopped by a guard keeps what it had finished. `ensure_saved` and
+`mark_unstable` complete a run directory after the method returned or stopped.
 """
 from __future__ import annotations
 
@@ -85,6 +86,16 @@ def atomic_write_text(path, text):
         with open(tmp, "w") as f:
             f.write(text)
     _atomic_write(path, w)
+
+
+def json_default(obj):
+    """json.dumps default for what settings and scene tables may hold: numpy scalars and arrays,
+    tuples and sets as lists, anything else (TOML dates...) as stable text."""
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, (tuple, set, np.ndarray)):
+        return list(obj)
+    return str(obj)
 
 
 def _jsonable(obj):
@@ -158,3 +169,45 @@ def write_scene(directory, scene):
     atomic_write_text(Path(directory) / "scene.json",
                       json.dumps(_jsonable({"file": scene.source, "name": scene.name,
                                             "table": scene.raw}), indent=2, default=str))
+
+
+# ---------------------------------------------------------------------------------------------
+# Completing a run directory
+
+
+def read_meta(directory):
+    """meta.json of a run directory, or None when absent or unreadable."""
+    try:
+        return json.loads((Path(directory) / "meta.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def ensure_saved(out_dir, result):
+    """Make `out_dir` a complete run directory, for methods that did not call RunWriter.finish."""
+    meta = read_meta(out_dir)
+    if meta and meta.get("status") == "ok":
+        return
+    writer = RunWriter(out_dir)
+    if not any(Path(out_dir).glob("snapshot_*.npz")):
+        for snap in result.snapshots:
+            writer.snapshot(snap)
+    writer.finish(result)
+
+
+def mark_unstable(directory, method, scene, settings, message):
+    """Record a guard-stopped run: status "unstable", the snapshots it had written, the message.
+
+    Whatever meta.json the method wrote is kept; status, message and the snapshot list
+    (what is really on disk) are set here.
+    """
+    directory = Path(directory)
+    meta = read_meta(directory) or {}
+    snaps = []
+    for f in sorted(directory.glob("snapshot_*.npz")):
+        with np.load(f) as z:
+            snaps.append({"t": float(z["t"]), "file": f.name})
+    meta = {"method": method, "scene": scene.name, "settings": settings,
+            "cost": {}, "versions": versions(), **meta,
+            "status": "unstable", "message": message, "snapshots": snaps}
+    atomic_write_text(directory / "meta.json", json.dumps(meta, indent=2, default=json_default))

@@ -4,7 +4,7 @@ import itertools
 import numpy as np
 import pytest
 
-from sphbench import bench
+from sphbench.bench import throughput
 
 
 def _lattice_neighbours(dim, radius):
@@ -17,7 +17,7 @@ def _lattice_neighbours(dim, radius):
 
 @pytest.mark.parametrize("dim,n", [(1, 1000), (2, 2500), (3, 4096)])
 def test_pair_count_is_the_lattice_neighbour_count(dim, n):
-    row = bench.time_rhs(dim, n, repeats=1)
+    row = throughput.time_rhs(dim, n, repeats=1)
     # periodic lattice: every particle has the same neighbours, 2.4 spacings around it
     assert row["neighbours_per_particle"] == _lattice_neighbours(dim, 2.4)
     assert row["pairs_per_s"] == pytest.approx(row["neighbours_per_particle"]
@@ -25,7 +25,7 @@ def test_pair_count_is_the_lattice_neighbour_count(dim, n):
 
 
 def test_effects_table_switches_one_term_at_a_time():
-    df = bench.effects_table(dim=1, n=400, repeats=2)
+    df = throughput.effects_table(dim=1, n=400, repeats=2)
     terms = [set(t.split("+")) for t in df.terms]
     base = {"continuity", "momentum", "energy", "periodic"}
     assert terms[0] == base

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import fake_method as fake
-from sphbench import cli, study
+from sphbench import cli
+from sphbench.study import cache
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -18,7 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.fixture(autouse=True)
 def env(monkeypatch, tmp_path):
     fake.install(monkeypatch)
-    monkeypatch.delenv(study.CACHE_ENV, raising=False)
+    monkeypatch.delenv(cache.CACHE_ENV, raising=False)
     monkeypatch.chdir(tmp_path)
     (tmp_path / "scenes").mkdir()
     (tmp_path / "scenes" / "tiny.toml").write_text(fake.SCENE)
@@ -117,13 +118,13 @@ def test_study_by_name_and_path(tmp_path, capsys):
 def test_bench_passes_parsed_options(monkeypatch):
     import types
     got = {}
-    mod = types.ModuleType("sphbench.bench")
+    mod = types.ModuleType(cli.BENCH_COMMAND)
 
     def main(args):
         got["args"] = args
         return 0
     mod.main = main
-    monkeypatch.setitem(sys.modules, "sphbench.bench", mod)
+    monkeypatch.setitem(sys.modules, cli.BENCH_COMMAND, mod)
     monkeypatch.setattr(cli.importlib.util, "find_spec", lambda name: True)
     assert sphbench("bench", "--dims", "1", "3", "--effects", "--out", "b.csv") == 0
     a = got["args"]

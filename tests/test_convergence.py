@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sphbench.analyses.convergence import orders
-from sphbench.study import run_study
+from sphbench.study.run import run_study
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -103,7 +103,7 @@ def test_sph_h_over_s_2_approaches_second_order_in_3d(od_nd):
 
 def test_combined_study_runs_the_per_dimension_cases(tmp_path):
     from sphbench.errors import ConfigError
-    from sphbench.study import load_study
+    from sphbench.study.load import load_study
     combined = load_study(ROOT / "studies" / "convergence.toml")
     assert {c.scene.dim for c in combined.cases} == {1, 2, 3}
     keys = {c.key for c in combined.cases}

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from sphbench.study import run_study
+from sphbench.study.run import run_study
 
 ROOT = Path(__file__).resolve().parents[1]
 PULSE_TIMES = ("0.053ms", "0.100ms", "0.200ms", "0.400ms")

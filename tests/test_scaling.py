@@ -1,4 +1,4 @@
-"""The `scaling` study (issue 4 §5, sphbench.scaling): its fits are exact on synthetic data, its
+"""The `scaling` study (issue 4 §5, sphbench.bench.scaling): its fits are exact on synthetic data, its
 cache makes a re-run free, its file is validated, and one real tiny size counts the lattice's
 neighbour pairs exactly.
 """
@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphbench import scaling
+from sphbench.bench import fits, points, scaling
 from sphbench.errors import ConfigError
-from sphbench.study import run_study
+from sphbench.study.run import run_study
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -18,15 +18,15 @@ def test_exponent_fit_is_exact_on_a_power_law():
     n = np.array([17_576, 132_651, 438_976, 1_010_301, 2_000_376, 3_442_951], float)
     t = 3.7e-4 * n ** 1.03
     t[0] *= 5.0                                   # below fit_from: must be ignored
-    assert scaling.fit_exponent(n, t, 132_651) == pytest.approx(1.03, abs=1e-12)
-    assert np.isnan(scaling.fit_exponent(n[:2], t[:2], 132_651))   # one point: no fit
+    assert fits.fit_exponent(n, t, 132_651) == pytest.approx(1.03, abs=1e-12)
+    assert np.isnan(fits.fit_exponent(n[:2], t[:2], 132_651))   # one point: no fit
 
 
 def test_memory_per_particle_and_its_fit():
-    assert scaling.bytes_per_particle(100 * 2**20, 100 * 2**20 + 500 * 10**6, 10**6) == 500.0
+    assert fits.bytes_per_particle(100 * 2**20, 100 * 2**20 + 500 * 10**6, 10**6) == 500.0
     n = np.array([132_651, 438_976, 1_010_301], float)
     peak = 3.0e8 + 520.0 * n
-    slope, icpt = scaling.fit_memory(n, peak)
+    slope, icpt = fits.fit_memory(n, peak)
     assert slope == pytest.approx(520.0, rel=1e-12) and icpt == pytest.approx(3.0e8, rel=1e-9)
 
 
@@ -78,7 +78,7 @@ def test_bad_study_file_is_one_clear_error(tmp_path):
 def test_one_real_size_counts_the_lattice_pairs():
     # h = 1.2 s, support 2h = 2.4 s: the lattice vectors with 0 < |v|^2 < 5.76 are those with
     # |v|^2 = 1, 2, 3, 4, 5: 6 + 12 + 8 + 6 + 24 = 56 directed neighbours per particle.
-    row = scaling.measure_point(8, steps=1)
+    row = points.measure_point(8, steps=1)
     assert row["particles"] == 512
     assert row["neighbours_per_particle"] == 56.0
     assert row["sph_step_ms"] > 0 and row["fdtd_nodes"] == 512

@@ -8,7 +8,7 @@ import pytest
 
 from sphbench.analyses import stability
 from sphbench.hardcases import grid_scale_noise
-from sphbench.study import load_study
+from sphbench.study.load import load_study
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,7 +28,7 @@ def test_every_hard_case_of_the_study_has_metrics_and_bounds():
     every bound names a metric its case computes (caught here, not after an hour of runs)."""
     study = load_study(ROOT / "studies" / "stability.toml")
     bounds = tomllib.loads((ROOT / "references" / "stability-bounds.toml").read_text())
-    names = {stability.case_name(c.series) for c in study.cases}
+    names = {c.family for c in study.cases}
     assert names == set(stability.CASES) == set(bounds)
     for name, b in bounds.items():
         for key, v in b.items():

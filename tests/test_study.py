@@ -10,7 +10,8 @@ import pandas as pd
 import pytest
 
 import fake_method as fake
-from sphbench import report, study
+from sphbench import report
+from sphbench.study import cache, load, run
 from sphbench.errors import ConfigError
 
 SERIES_RANGE = """
@@ -38,7 +39,7 @@ settings = { h = 3.0e-3, n = 5 }
 @pytest.fixture(autouse=True)
 def env(monkeypatch, tmp_path):
     fake.install(monkeypatch)
-    monkeypatch.delenv(study.CACHE_ENV, raising=False)
+    monkeypatch.delenv(cache.CACHE_ENV, raising=False)
     monkeypatch.chdir(tmp_path)
     (tmp_path / "studies" / "scenes").mkdir(parents=True)
     (tmp_path / "studies" / "scenes" / "tiny.toml").write_text(fake.SCENE)
@@ -52,14 +53,14 @@ def write_study(tmp_path, series, name="demo", extra=""):
 
 
 def run(path, tmp_path, **kw):
-    return study.run_study(path, reports_dir=tmp_path / "reports", cache_dir=tmp_path / "cache",
+    return run.run_study(path, reports_dir=tmp_path / "reports", cache_dir=tmp_path / "cache",
                            progress=False, **kw)
 
 
 # --- expansion --------------------------------------------------------------------------------
 
 def test_expansion_count_and_exact_values(tmp_path):
-    s = study.load_study(write_study(tmp_path, SERIES_RANGE + SERIES_SMALL))
+    s = load.load_study(write_study(tmp_path, SERIES_RANGE + SERIES_SMALL))
     assert len(s.cases) == 41 + 4 + 1
     hs = [c.settings["h"] for c in s.cases if c.series == "ranged"]
     assert hs[0] == 0.001 and hs[5] == 0.0015 and hs[-1] == 0.005
@@ -75,14 +76,14 @@ def test_expansion_count_and_exact_values(tmp_path):
 
 
 def test_integer_and_log_ranges():
-    assert study.sweep_range(2, 10, 5, integer=True) == (2, 4, 6, 8, 10)
-    assert all(type(v) is int for v in study.sweep_range(2, 10, 5, integer=True))
-    assert study.sweep_range(1e-4, 1e-2, 3, scale="log") == (1e-4, 1e-3, 1e-2)
-    assert study.sweep_range(0.1, 0.3, 1) == (0.1,)
+    assert load.sweep_range(2, 10, 5, integer=True) == (2, 4, 6, 8, 10)
+    assert all(type(v) is int for v in load.sweep_range(2, 10, 5, integer=True))
+    assert load.sweep_range(1e-4, 1e-2, 3, scale="log") == (1e-4, 1e-3, 1e-2)
+    assert load.sweep_range(0.1, 0.3, 1) == (0.1,)
 
 
 def test_int_range_sweep_resolves_as_int(tmp_path):
-    s = study.load_study(write_study(tmp_path, """
+    s = load.load_study(write_study(tmp_path, """
 [[series]]
 label = "n"
 method = "fake"
@@ -119,7 +120,7 @@ settings = { h = 1.0e-3 }
 sweep = { mode = ["a", "c"] }
 """)
     with pytest.raises(ConfigError) as err:
-        study.load_study(path)
+        load.load_study(path)
     assert str(path) in str(err.value) and err.value.key == "fake.mode"
     assert "allowed: a, b" in str(err.value)
 
@@ -145,7 +146,7 @@ sweep = { mode = ["a", "c"] }
 ])
 def test_study_file_errors(tmp_path, body, key):
     with pytest.raises(ConfigError) as err:
-        study.load_study(write_study(tmp_path, body))
+        load.load_study(write_study(tmp_path, body))
     assert err.value.key == key
     assert fake.CALLS == []
 
@@ -153,17 +154,17 @@ def test_study_file_errors(tmp_path, body, key):
 def test_unknown_study_key_and_missing_scene(tmp_path):
     path = write_study(tmp_path, SERIES_SMALL, extra='colour = "red"')
     with pytest.raises(ConfigError, match="study.colour.*unknown key"):
-        study.load_study(path)
+        load.load_study(path)
     path.write_text(path.read_text().replace('colour = "red"', "").replace("tiny.toml", "no.toml"))
     with pytest.raises(ConfigError, match="no.toml does not exist") as err:
-        study.load_study(path)
+        load.load_study(path)
     assert err.value.key == "study.scene"
 
 
 # --- scene overrides --------------------------------------------------------------------------
 
 def test_scene_set_applies_dotted_keys(tmp_path):
-    s = study.load_study(write_study(tmp_path, """
+    s = load.load_study(write_study(tmp_path, """
 [[series]]
 label = "long"
 method = "fake"
@@ -179,25 +180,25 @@ settings = { h = 1.0e-3 }
     assert long.scene.t_end == 4e-3 and long.scene.snapshots == (4e-3,)
     assert base.scene.t_end == 1e-3 and s.scene.t_end == 1e-3
     assert long.key != base.key
-    assert study.apply_scene_set({"a": [{"v": 1}]}, {"a.0.v": 2}) == {"a": [{"v": 2}]}
+    assert load.apply_scene_set({"a": [{"v": 1}]}, {"a.0.v": 2}) == {"a": [{"v": 2}]}
 
 
 # --- cache ------------------------------------------------------------------------------------
 
 def test_cache_key_changes_with_settings_and_scene(tmp_path):
     path = write_study(tmp_path, SERIES_SMALL)
-    a, b = study.load_study(path), study.load_study(path)
+    a, b = load.load_study(path), load.load_study(path)
     assert [c.key for c in a.cases] == [c.key for c in b.cases]          # deterministic
     assert len({c.key for c in a.cases}) == len(a.cases)                 # settings matter
     path.write_text(path.read_text().replace("n = 5", "n = 6"))
-    assert study.load_study(path).cases[-1].key != a.cases[-1].key
+    assert load.load_study(path).cases[-1].key != a.cases[-1].key
     scene = tmp_path / "studies" / "scenes" / "tiny.toml"
     scene.write_text(fake.SCENE.replace("rho0 = 1.0", "rho0 = 1.2"))
-    assert {c.key for c in study.load_study(path).cases}.isdisjoint(c.key for c in a.cases)
+    assert {c.key for c in load.load_study(path).cases}.isdisjoint(c.key for c in a.cases)
     raw = a.cases[0].scene.raw
-    k = study.cache_key(raw, "fake", a.cases[0].settings)
+    k = cache.cache_key(raw, "fake", a.cases[0].settings)
     assert k == a.cases[0].key and len(k) == 64
-    assert len(study.code_version()) == 64
+    assert len(cache.code_version()) == 64
 
 
 def test_rerun_is_a_cache_hit(tmp_path):
@@ -217,12 +218,12 @@ def test_rerun_is_a_cache_hit(tmp_path):
 
 
 def test_cache_dir_from_environment(tmp_path, monkeypatch):
-    monkeypatch.setenv(study.CACHE_ENV, str(tmp_path / "envcache"))
-    study.run_study(write_study(tmp_path, SERIES_SMALL), reports_dir=tmp_path / "r",
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "envcache"))
+    run.run_study(write_study(tmp_path, SERIES_SMALL), reports_dir=tmp_path / "r",
                     progress=False)
     assert len(list((tmp_path / "envcache").iterdir())) == 5
-    monkeypatch.delenv(study.CACHE_ENV)
-    assert study.cache_root() == tmp_path / ".sphbench_cache"
+    monkeypatch.delenv(cache.CACHE_ENV)
+    assert cache.cache_root() == tmp_path / ".sphbench_cache"
 
 
 def test_interrupted_study_resumes(tmp_path):

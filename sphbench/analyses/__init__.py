@@ -8,6 +8,9 @@ An analysis module may define
         figures, extra tables and report.md; `table` is the results DataFrame (already
         written to out_dir/results.csv and results.md), `results` maps case.key -> Result
         for the cases with status "ok"
+    check_study(study) -> None
+        called when the study file is loaded, before any run: raise ConfigError for what
+        this analysis cannot use (e.g. a series `family` it does not know)
 
 Whatever a module leaves out (or a study without a module) gets the generic default:
 no extra columns, and a report.md that lists the cases.
@@ -55,6 +58,11 @@ class Analysis:
     def case_metrics(self, case, result, study):
         fn = getattr(self.module, "case_metrics", None)
         return dict(fn(case, result, study) or {}) if fn else {}
+
+    def check_study(self, study):
+        fn = getattr(self.module, "check_study", None)
+        if fn:
+            fn(study)
 
     def report(self, study, table, results, out_dir):
         fn = getattr(self.module, "report", None) or default_report

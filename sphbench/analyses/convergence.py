@@ -1,9 +1,9 @@
 """Paper §3.4 ("converge with second order accuracy"): errors against the exact solution of a
 smooth case over successive resolutions, and the experimental order between them.
 
-Series labels are `family@cells` (particles or cells per axis), optionally prefixed by the
-dimension (`2d/fdtd@50`) where one study covers several scenes (studies/convergence.toml).
-The error is the relative L2 norm of the gauge pressure at the last snapshot on each method's
+Each series names its `family` in the study file (one method refined along one path, e.g.
+`sph-hs1.2`); the dimension is its scene's, so one study may cover several scenes
+(studies/convergence.toml). The error is the relative L2 norm of the gauge pressure at the last snapshot on each method's
 own points (particles for SPH, nodes or cells for grids) against the exact solution there.
 Orders are taken per dimension and family; the summary gives each family's order at its finest
 pair with a verdict from SECOND_ORDER and ROUNDING (so the report's claims come from the data).
@@ -11,7 +11,6 @@ pair with a verdict from SECOND_ORDER and ROUNDING (so the report's claims come 
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 
 import matplotlib
@@ -30,10 +29,6 @@ SECOND_ORDER = (1.8, 2.2)   # order band at the finest pair counted as second or
 ROUNDING = 1e-12            # errors below this at every resolution: exact to rounding
 
 
-def family(series):
-    return re.sub(r"^\dd/", "", series.split("@")[0])
-
-
 def case_metrics(case, result, study):
     scene, st = case.scene, case.settings
     t = scene.snapshots[-1]
@@ -43,7 +38,7 @@ def case_metrics(case, result, study):
         fluid = snap.extra["kind"] == 0
         x, p = x[fluid], p[fluid]
     res = st.get("spacing") or st.get("dx") or math.nan
-    return {"dim": scene.dim, "scene": scene.name, "family": family(case.series),
+    return {"dim": scene.dim, "scene": scene.name, "family": case.family,
             "resolution_m": res,
             "h_over_s": st["h"] / st["spacing"] if case.method == "sph" else math.nan,
             "rel_l2": metrics.rel_l2(p, exact.pressure(scene, x, t))}

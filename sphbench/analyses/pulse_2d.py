@@ -8,8 +8,8 @@ their own grid (`sphbench.sampling`) — and compared there with the exact cosin
 speed c' for which the exact solution best matches (least squares) the method's field at the
 last snapshot: what the paper did by hand when it ran its FDTD at 388 m/s.
 
-Series labels are `family@resolution` (e.g. `sph@94`): one family is one method with one set
-of settings, refined over the resolutions.
+Each series names its `family` in the study file (e.g. `sph-bg`): one family is one method with
+one set of settings, refined over the resolutions.
 """
 from __future__ import annotations
 
@@ -32,10 +32,6 @@ from ..claims import paper_claims  # noqa: E402
 COMMON_N = 94                 # the paper's fluid lattice: 94 x 94 cell centres
 TARGETS = (0.10, 0.03, 0.01)  # relative L2 errors whose cost the report gives
 PAPER_SPEED_ERROR = 0.0292    # §3.1: SPH 2.92 % faster than 377 m/s (a claim, not a target)
-
-
-def family(series):
-    return series.split("@")[0]
 
 
 def common_grid(scene):
@@ -81,7 +77,7 @@ def _arrival(times, p, level):
 def case_metrics(case, result, study):
     scene = case.scene
     _, pts = common_grid(scene)
-    out = {"family": family(case.series), "resolution_m": _resolution(case),
+    out = {"family": case.family, "resolution_m": _resolution(case),
            "h_over_s": (case.settings["h"] / case.settings["spacing"]
                         if case.method == "sph" else math.nan)}
     for t in scene.snapshots:

@@ -1,9 +1,9 @@
-"""Report of the `scaling` benchmark study (sphbench.scaling): cost per step against particle
-count for SPH and FDTD, the fitted exponents, neighbour pairs per second and memory per
-particle with the projection to the largest size.
+"""Report of the `scaling` benchmark study (sphbench.bench.scaling): cost per step against
+particle count for SPH and FDTD, the fitted exponents, neighbour pairs per second and memory
+per particle with the projection to the largest size.
 
-Called by sphbench.scaling.run_study as report(study, table, summary, out_dir): the table has
-one row per lattice size, `summary` the fits (sphbench.scaling.summarise).
+Called by sphbench.bench.scaling.run_study as report(study, table, summary, out_dir): the table
+has one row per lattice size, `summary` the fits (sphbench.bench.scaling.summarise).
 """
 from __future__ import annotations
 
@@ -95,7 +95,7 @@ def report(study, table, summ, out_dir):
     lines = [f"# {study.name}: cost per step against particle count", "",
              study.description, "",
              f"Sizes {', '.join(f'{s}^3' for s in study.sides)}; SPH: periodic lattice, "
-             f"h = 1.2 s, cubic spline, one leapfrog step (evaluation, kicks, drift) timed over "
+             f"h = 1.2 s, cubic spline, one step (one evaluation, one kick, one drift) timed over "
              f"{study.steps} steps after one untimed; pairs are directed neighbour pairs within "
              "the support per evaluation; memory: the process's peak resident memory, and "
              "(peak - resident before the particles were built) / N. FDTD: rigid box with N "

@@ -1,8 +1,8 @@
 """Issue 5's stability suite: each hard case's physical metrics, pass or fail against the
 bounds stated in references/stability-bounds.toml, and the wall time.
 
-Series labels are `<case>:<variant>`; the case names the metrics (one function per case
-below) and the bounds. A bound is `metric = { max = X }` or `{ min = X }` (absolute values of
+Each series names its hard case in `family` (e.g. `family = "shock"`); the case names the
+metrics (one function per case below) and the bounds. A bound is `metric = { max = X }` or `{ min = X }` (absolute values of
 signed errors are compared with `abs_max`), with a `why` that says what it protects. A case
 that fails its bounds is a finding, not an error: the table says which check failed.
 """
@@ -15,13 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import hardcases, interface, shock, steepening
+from ..errors import ConfigError
 from ..report import failed_cases_lines, markdown_table, write_table, write_text
 
 BOUNDS_FILE = Path(__file__).resolve().parents[2] / "references" / "stability-bounds.toml"
-
-
-def case_name(series):
-    return series.split(":")[0]
 
 
 def load_bounds(path=BOUNDS_FILE):
@@ -138,11 +135,16 @@ def _check(metrics, bounds):
     return not failed, "; ".join(failed), "; ".join(checks)
 
 
+def check_study(study):
+    """Every series names a hard case this analysis has metrics for."""
+    for i, s in enumerate(study.series):
+        if s.family not in CASES:
+            raise ConfigError(str(study.path), f"series[{i}].family", s.family,
+                              f"the hard case of series '{s.label}': one of {', '.join(CASES)}")
+
+
 def case_metrics(case, result, study):
-    name = case_name(case.series)
-    if name not in CASES:
-        raise ValueError(f"{study.path}: series {case.series!r}: unknown hard case {name!r}; "
-                         f"labels are <case>:<variant> with case one of {', '.join(CASES)}")
+    name = case.family
     metrics = CASES[name](case, result)
     bounds = load_bounds().get(name, {})
     passed, failed, checks = _check(metrics, bounds)

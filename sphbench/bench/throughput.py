@@ -1,0 +1,108 @@
+"""SPH right-hand-side throughput, the cost of each physics effect, and the grid methods' steps
+per second.
+
+Throughput runs a periodic cubic (square, line) lattice at h = 1.2 s with a small random
+velocity field (sphbench.bench.lattice), and times whole right-hand-side evaluations as the
+solver makes them: periodic images, cell sort, per-particle terms, the compiled pair sums.
+Pairs are directed neighbour pairs (i, j), j != i, within the kernel support: each unordered
+pair counts twice, because each particle gathers its own sums. Compile (or cache-load) time is
+measured apart, by the first call.
+
+The effects table times one step (`lattice.step_time`: one evaluation, one kick, one drift) of
+the same lattice with one effect switched on at a time (artificial viscosity,
+background-pressure subtraction, mirror walls, a moving piston wall).
+"""
+from __future__ import annotations
+
+import time
+
+import pandas as pd
+
+from .. import methods
+from ..methods.sph.solver import warmup
+from ..scene import scene_from_dict
+from ..settings import resolve
+from .lattice import lattice_scene, lattice_settings, perturbed_system, step_time
+
+SIZES = {1: (1_000, 10_000, 100_000, 1_000_000),
+         2: (10_000, 100_000, 1_000_000),
+         3: (10_000, 100_000, 1_000_000)}
+
+
+def time_rhs(dim, n, repeats=None):
+    side = max(4, int(round(n ** (1.0 / dim))))
+    scene, st = lattice_scene(dim, side), lattice_settings()
+    sysm = perturbed_system(scene, st)
+    compile_s = warmup(scene, st, sysm.parts.n)
+    P = sysm.parts
+    sysm.evaluate(P.x, P.v, P.rho, P.u, 0.0)          # first call: buffers, page faults
+    sysm.pairs = 0
+    repeats = repeats or max(3, int(2e6 // P.n))
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        sysm.evaluate(P.x, P.v, P.rho, P.u, 0.0)
+    dt = (time.perf_counter() - t0) / repeats
+    pairs = sysm.pairs / repeats
+    return {"dim": dim, "particles": P.n, "neighbours_per_particle": pairs / P.n,
+            "rhs_time_ms": 1e3 * dt, "particle_steps_per_s": P.n / dt,
+            "pairs_per_s": pairs / dt, "compile_or_load_s": compile_s}
+
+
+EFFECTS = (
+    ("baseline (periodic, no viscosity, full pressure)", {}, "periodic", False),
+    ("+ artificial viscosity (alpha = 1, beta = 2)", {"alpha": 1.0, "beta": 2.0}, "periodic",
+     False),
+    ("+ background-pressure subtraction", {"background_pressure": True}, "periodic", False),
+    ("rigid mirror walls instead of periodic", {}, "rigid", False),
+    ("mirror walls + moving piston wall", {}, "rigid", True),
+)
+
+
+def effects_table(dim=2, n=40_000, repeats=20):
+    side = int(round(n ** (1.0 / dim)))
+    rows = []
+    for label, kw, walls, piston in EFFECTS:
+        scene, st = lattice_scene(dim, side, walls, piston), lattice_settings(**kw)
+        warmup(scene, st, side**dim)
+        t, sysm = step_time(scene, st, repeats)
+        rows.append({"configuration": label, "terms": "+".join(sysm.terms.names()),
+                     "particles": sysm.parts.n, "step_time_ms": 1e3 * t})
+    df = pd.DataFrame(rows)
+    df["relative_to_baseline"] = df.step_time_ms / df.step_time_ms.iloc[0]
+    return df
+
+
+def _grid_box(n, steps, dt):
+    L = 0.2
+    d = {"scene": {"name": f"grid-bench-{n}", "dim": 2},
+         "domain": {"lower": [0.0, 0.0], "upper": [L, L]},
+         "medium": {"gamma": 1.4, "rho0": 1.0, "u0": 253300.0},
+         "initial": {"profile": "gaussian_pressure", "amplitude": 10.0,
+                     "center": [0.5 * L, 0.5 * L], "width": 0.02},
+         "walls": {f"{a}_{e}": "rigid" for a in "xy" for e in ("lower", "upper")},
+         "time": {"end": steps * dt}, "record": {"snapshots": [steps * dt]}}
+    return scene_from_dict(d, "<bench>"), L / n
+
+
+def grid_methods_table(sizes=(128, 256), steps=200):
+    """Steps per second and cell updates per second of the grid methods at equal grid size
+    (2-D rigid box, n x n cells or nodes, the same dt for all: 0.25 dx / c)."""
+    rows = []
+    for n in sizes:
+        for name in ("fdtd", "kwave", "pypde"):
+            c = 376.627
+            dt = 0.25 * (0.2 / n) / c
+            scene, dx = _grid_box(n, steps, dt)
+            st = resolve(name, [("<bench>", {"dx": dx, "dt": dt})])
+            mod = methods.get(name)
+            mod.check(scene, st)
+            res = mod.run(scene, st)
+            cost = res.cost
+            rate = cost["steps"] / cost["wall_time_s"]
+            rows.append({"method": name, "grid": f"{n}x{n}", "dof": cost["dof"],
+                         "steps": cost["steps"], "wall_time_s": cost["wall_time_s"],
+                         "compile_time_s": cost["compile_time_s"], "steps_per_s": rate,
+                         "cell_updates_per_s": rate * cost["dof"]})
+            print(f"  {name:6s} {n}x{n}: {rate:9.1f} steps/s, "
+                  f"{rate * cost['dof'] / 1e6:8.2f} M cell updates/s", flush=True)
+    return pd.DataFrame(rows)
