@@ -1,10 +1,11 @@
 """Regression: the reduced studies keep their errors within stored bounds.
 
-The bounds live in references/<study>.toml: for every case the measured
-values at the time they were stored, and the allowed deviation (absolute, in the metric's own
-units: a relative error of 0.003 is 0.3 percentage points). A change in the physics, the kernels,
-the walls or the integrator moves these numbers and fails the test. To store new values on
-purpose (after a change that is meant to alter results):
+The bounds live in references/<study>.toml: its [tolerance] table gives the metrics checked
+and the allowed deviation of each (absolute, in the metric's own units: a relative error of
+0.003 is 0.3 percentage points), its [[case]] tables the values measured when they were
+stored. A change in the physics, the kernels, the walls or the integrator moves these numbers
+and fails the test. To store new values on purpose (after a change that is meant to alter
+results; the tolerances stay as written):
 
     SPHBENCH_UPDATE_REFERENCES=1 python -m pytest tests/test_regression.py
 
@@ -18,28 +19,54 @@ dispersion relation of the lattice (sphbench.dispersion) where it is large.
 """
 import math
 import os
-import tomllib
 from pathlib import Path
 
 import pytest
 
+from sphbench.config import Table
+from sphbench.errors import ConfigError
+from sphbench.study.load import read_toml
 from sphbench.study.run import run_study
 
 ROOT = Path(__file__).resolve().parents[1]
 PULSE_TIMES = ("0.053ms", "0.100ms", "0.200ms", "0.400ms")
-NOISE_TIMES = ("1.00ms", "2.00ms", "3.00ms", "4.00ms")
-STUDIES = {
-    "smoothing-length-reduced": {"wave_speed_rel_error": 0.003, "p_high_rel_error": 0.003,
-                                 "front_speed_rel_error": 0.003, "l2_rel_error": 0.005,
-                                 "linf_rel_error": 0.02},
-    "pulse-2d-reduced": {"wave_speed_rel_error": 0.002,
-                         **{f"rel_l2@{t}": 0.01 for t in PULSE_TIMES},
-                         **{f"rel_linf@{t}": 0.02 for t in PULSE_TIMES}},
-    # errors relative to the plateau rho0 c v0: 0.01 is one percent of it
-    "boundary-noise-reduced": {"plateau_error_before": 0.005, "plateau_error_after": 0.01,
-                               **{f"plateau_rms@{t}": 0.01 for t in NOISE_TIMES},
-                               "cross_p_rms@4.00ms": 0.01, "plateau_rms_growth_per_ms": 0.005},
-}
+STUDIES = ("smoothing-length-reduced", "pulse-2d-reduced", "boundary-noise-reduced")
+
+
+def reference_path(name):
+    return ROOT / "references" / f"{name}.toml"
+
+
+def load_reference(path):
+    """(tolerance {metric: allowed absolute deviation}, cases {id: {metric: value}}) of a
+    reference file; one that cannot be used is one ConfigError naming file, key and what is
+    allowed."""
+    src = str(path)
+    root = Table(read_toml(path, "reference file"), src)
+    tol_table = root.table("tolerance")
+    tolerance = {m: tol_table.number(m, nonneg=True) for m in list(tol_table.data)}
+    tol_table.finish()
+    if not tolerance:
+        root.fail("tolerance", {}, "a table of metric = allowed absolute deviation (>= 0)")
+    raw = root.raw("case")
+    if not isinstance(raw, list) or not raw:
+        root.fail("case", raw, "a non-empty array of [[case]] tables")
+    root.finish()
+    cases = {}
+    for i, item in enumerate(raw):
+        t = Table(item, src, f"case[{i}].")
+        cid = t.string("id")
+        if cid in cases:
+            t.fail("id", cid, "case ids must be unique")
+        values = {}
+        for metric in tolerance:
+            v = t.raw(metric)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                t.fail(metric, v, "the stored value: a number (nan where the metric has none)")
+            values[metric] = float(v)
+        t.finish()
+        cases[cid] = values
+    return tolerance, cases
 
 
 def _run(tmp_path_factory, name):
@@ -67,37 +94,67 @@ def _case_id(row):
 
 
 def _write_bounds(table, name):
-    lines = [f"# Regression bounds for studies/{name}.toml, written by",
-             "# SPHBENCH_UPDATE_REFERENCES=1 python -m pytest tests/test_regression.py",
-             "# value = measured when stored; tol = allowed absolute deviation.", ""]
+    """Store the table's values as the new [[case]] tables; header and [tolerance] stay."""
+    path = reference_path(name)
+    tolerance, _ = load_reference(path)
+    text = path.read_text()
+    lines = [text[: text.index("\n[[case]]")].rstrip("\n"), ""]   # up to the first case table
     for _, row in table.iterrows():
         lines.append("[[case]]")
         lines.append(f'id = "{_case_id(row)}"')
-        for m, tol in STUDIES[name].items():
-            lines.append(f"\"{m}\" = {{ value = {row[m]:.6e}, tol = {tol} }}")
+        for m in tolerance:
+            lines.append(f"\"{m}\" = {row[m]:.6e}")
         lines.append("")
-    (ROOT / "references" / f"{name}.toml").write_text("\n".join(lines))
+    path.write_text("\n".join(lines))
 
 
 def _check_bounds(table, name):
     if os.environ.get("SPHBENCH_UPDATE_REFERENCES"):
         _write_bounds(table, name)
-    bounds = ROOT / "references" / f"{name}.toml"
-    stored = {c["id"]: c for c in tomllib.loads(bounds.read_text())["case"]}
+    tolerance, stored = load_reference(reference_path(name))
     seen = set()
     for _, row in table.iterrows():
         cid = _case_id(row)
         seen.add(cid)
         assert cid in stored, f"case {cid} has no stored bounds"
-        for m in STUDIES[name]:
-            ref = stored[cid][m]
-            if math.isnan(ref["value"]) or math.isnan(row[m]):
+        for m, tol in tolerance.items():
+            value = stored[cid][m]
+            if math.isnan(value) or math.isnan(row[m]):
                 # a metric that has no value (e.g. no meaningful wave-speed fit) must stay so
-                assert math.isnan(ref["value"]) and math.isnan(row[m]), f"{cid}: {m}"
+                assert math.isnan(value) and math.isnan(row[m]), f"{cid}: {m}"
                 continue
-            assert abs(row[m] - ref["value"]) <= ref["tol"], (
-                f"{cid}: {m} = {row[m]:.5g}, stored {ref['value']:.5g} +- {ref['tol']}")
+            assert abs(row[m] - value) <= tol, (
+                f"{cid}: {m} = {row[m]:.5g}, stored {value:.5g} +- {tol}")
     assert seen == set(stored)
+
+
+# --- the reference files themselves (no study runs) ------------------------------------------
+
+@pytest.mark.parametrize("name", STUDIES)
+def test_reference_file_reads(name):
+    tolerance, cases = load_reference(reference_path(name))
+    assert tolerance and cases and all(t >= 0 for t in tolerance.values())
+
+
+@pytest.mark.parametrize("body,key,allowed", [
+    ('[[case]]\nid = "a"\nx = 1.0\n', "tolerance", "required table"),
+    ('[tolerance]\nx = -0.1\n[[case]]\nid = "a"\nx = 1.0\n', "tolerance.x", ">= 0"),
+    ('[tolerance]\nx = "big"\n[[case]]\nid = "a"\nx = 1.0\n', "tolerance.x", "finite number"),
+    ('[tolerance]\nx = 0.1\n', "case", "required key"),
+    ('[tolerance]\nx = 0.1\n[[case]]\nid = "a"\n', "case[0].x", "required key"),
+    ('[tolerance]\nx = 0.1\n[[case]]\nid = "a"\nx = "1"\n', "case[0].x", "stored value"),
+    ('[tolerance]\nx = 0.1\n[[case]]\nid = "a"\nx = 1.0\ny = 2.0\n', "case[0].y",
+     "unknown key"),
+    ('[tolerance]\nx = 0.1\n[[case]]\nid = "a"\nx = 1.0\n[[case]]\nid = "a"\nx = 2.0\n',
+     "case[1].id", "unique"),
+])
+def test_bad_reference_file_is_one_clear_error(tmp_path, body, key, allowed):
+    path = tmp_path / "ref.toml"
+    path.write_text(body)
+    with pytest.raises(ConfigError) as err:
+        load_reference(path)
+    assert err.value.key == key and allowed in err.value.allowed
+    assert str(path) in str(err.value)
 
 
 @pytest.fixture(scope="module")

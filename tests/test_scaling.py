@@ -1,4 +1,4 @@
-"""The `scaling` study (issue 4 §5, sphbench.bench.scaling): its fits are exact on synthetic data, its
+"""The `scaling` study (sphbench.bench.scaling): its fits are exact on synthetic data, its
 cache makes a re-run free, its file is validated, and one real tiny size counts the lattice's
 neighbour pairs exactly.
 """

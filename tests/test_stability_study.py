@@ -52,10 +52,11 @@ def test_grid_scale_noise_sees_noise_not_smooth_fields():
 
 
 def test_unknown_hard_case_is_refused():
-    class Case:
-        series = "nonsense:sph"
+    class Series:
+        label, family = "nonsense:sph", "nonsense"
 
     class Study:
         path = "studies/x.toml"
-    with pytest.raises(ValueError, match="unknown hard case 'nonsense'"):
-        stability.case_metrics(Case(), None, Study())
+        series = (Series(),)
+    with pytest.raises(ValueError, match=r"series\[0\]\.family' = 'nonsense'.*one of long-time"):
+        stability.check_study(Study())

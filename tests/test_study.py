@@ -11,7 +11,8 @@ import pytest
 
 import fake_method as fake
 from sphbench import report
-from sphbench.study import cache, load, run
+from sphbench.study import cache, load
+from sphbench.study.run import run_study
 from sphbench.errors import ConfigError
 
 SERIES_RANGE = """
@@ -53,7 +54,7 @@ def write_study(tmp_path, series, name="demo", extra=""):
 
 
 def run(path, tmp_path, **kw):
-    return run.run_study(path, reports_dir=tmp_path / "reports", cache_dir=tmp_path / "cache",
+    return run_study(path, reports_dir=tmp_path / "reports", cache_dir=tmp_path / "cache",
                            progress=False, **kw)
 
 
@@ -201,6 +202,108 @@ def test_cache_key_changes_with_settings_and_scene(tmp_path):
     assert len(cache.code_version()) == 64
 
 
+def test_code_version_covers_every_module_a_run_imports(tmp_path):
+    """Editing any module a method or the run plumbing imports (statically, at any depth)
+    changes the code hash, and so every key; editing an analysis, the report or the CLI does
+    not."""
+    import shutil
+    pkg = tmp_path / "copy" / "sphbench"
+    shutil.copytree(cache.PACKAGE_DIR, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    roots, outside = cache.run_roots()
+    assert cache.code_version() == cache.code_hash(cache.PACKAGE_DIR, roots, outside)
+    base = cache.code_hash(pkg, roots)
+    reached = cache.reachable_modules(pkg, roots)
+    exact_reaches = cache.reachable_modules(pkg, ["sphbench.methods.exact"])
+    # the exact method's theory (e.g. the two-media solution) sits outside methods/
+    assert any(not m.startswith(("sphbench.methods", "sphbench.errors", "sphbench.result",
+                                 "sphbench.settings", "sphbench.config"))
+               and m != "sphbench" for m in exact_reaches)
+    for name, f in reached.items():
+        text = f.read_text()
+        f.write_text(text + "\n# edited\n")
+        assert cache.code_hash(pkg, roots) != base, name
+        f.write_text(text)
+    assert cache.code_hash(pkg, roots) == base
+    readers = [f for f in pkg.rglob("*.py")
+               if f.relative_to(pkg).parts[0] in ("analyses", "report.py", "cli.py")]
+    assert readers and not any(m.startswith("sphbench.analyses") for m in reached)
+    for f in readers:
+        f.write_text(f.read_text() + "\n# edited\n")
+    assert cache.code_hash(pkg, roots) == base
+
+
+# --- defaults and families --------------------------------------------------------------------
+
+def test_defaults_table_gives_the_same_cases_as_repeated_settings(tmp_path):
+    repeated = load.load_study(write_study(tmp_path, """
+[[series]]
+label = "a"
+method = "fake"
+settings = { h = 1.0e-3, n = 5, mode = "b" }
+
+[[series]]
+label = "b"
+method = "fake"
+settings = { h = 2.0e-3, n = 5, mode = "b" }
+sweep = { n = [6, 7] }
+"""))
+    shared = load.load_study(write_study(tmp_path, """
+[[series]]
+label = "a"
+method = "fake"
+settings = { h = 1.0e-3 }
+
+[[series]]
+label = "b"
+method = "fake"
+settings = { h = 2.0e-3 }
+sweep = { n = [6, 7] }
+""", extra='[defaults.fake]\nn = 5\nmode = "b"\n'))
+    assert [c.key for c in shared.cases] == [c.key for c in repeated.cases]
+    assert [c.settings["n"] for c in shared.cases] == [5, 6, 7]      # series and sweep win
+
+
+def test_family_defaults_to_the_label(tmp_path):
+    s = load.load_study(write_study(tmp_path, """
+[[series]]
+label = "a@25"
+family = "a"
+method = "fake"
+settings = { h = 1.0e-3 }
+
+[[series]]
+label = "b"
+method = "fake"
+settings = { h = 1.0e-3 }
+"""))
+    assert [c.family for c in s.cases] == ["a", "b"]
+    assert [x.family for x in s.series] == ["a", "b"]
+
+
+@pytest.mark.parametrize("extra,series,key,allowed", [
+    ("[defaults.nosuch]\nh = 1.0e-3\n", "", "defaults.nosuch", "registered method"),
+    ("[defaults]\nfake = 3\n", "", "defaults.fake", "table of that method's settings"),
+    ("defaults = 3\n", "", "defaults", "table of [defaults.<method>]"),
+    ("[defaults.fake]\ncolour = 1\n", "", "fake.colour", "unknown setting"),
+    ("[defaults.fake]\nn = -1\n", "", "fake.n", "> 0"),
+    ("[defaults.exact]\nspacing = 1.0e-3\n", "", "defaults.exact", "no series uses"),
+    ("", "family = 3\n", "series[0].family", "non-empty string"),
+    ("", 'family = ""\n', "series[0].family", "non-empty string"),
+])
+def test_bad_defaults_or_family_is_one_clear_error(tmp_path, extra, series, key, allowed):
+    body = f'[[series]]\nlabel = "a"\n{series}method = "fake"\nsettings = {{ h = 1.0e-3 }}\n'
+    # TOML: root keys (defaults = 3) come before the first table, so put [study] last
+    path = tmp_path / "studies" / "demo.toml"
+    path.write_text(f'{extra if not extra.startswith("[") else ""}'
+                    '[study]\nname = "demo"\nscene = "scenes/tiny.toml"\n'
+                    f'{extra if extra.startswith("[") else ""}\n{body}')
+    with pytest.raises(ConfigError) as err:
+        load.load_study(path)
+    assert err.value.key == key and allowed in err.value.allowed
+    assert str(path) in str(err.value)
+    assert fake.CALLS == []
+
+
 def test_rerun_is_a_cache_hit(tmp_path):
     path = write_study(tmp_path, SERIES_SMALL)
     first = run(path, tmp_path)
@@ -219,7 +322,7 @@ def test_rerun_is_a_cache_hit(tmp_path):
 
 def test_cache_dir_from_environment(tmp_path, monkeypatch):
     monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "envcache"))
-    run.run_study(write_study(tmp_path, SERIES_SMALL), reports_dir=tmp_path / "r",
+    run_study(write_study(tmp_path, SERIES_SMALL), reports_dir=tmp_path / "r",
                     progress=False)
     assert len(list((tmp_path / "envcache").iterdir())) == 5
     monkeypatch.delenv(cache.CACHE_ENV)

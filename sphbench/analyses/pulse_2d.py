@@ -106,7 +106,7 @@ def case_metrics(case, result, study):
 
 # ---------------------------------------------------------------- tables
 def long_table(table, scene):
-    """One row per case and snapshot time: the issue's table."""
+    """One row per case and snapshot time: the error table."""
     rows = []
     ok = table[table.status == "ok"]
     for _, r in ok.iterrows():

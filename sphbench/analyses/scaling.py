@@ -18,7 +18,7 @@ import pandas as pd  # noqa: E402
 
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 
-EXPONENT_GOAL = 1.05     # issue 4 §5: time per step ~ N^p with p <= 1.05 from 132,651 up
+EXPONENT_GOAL = 1.05     # the goal: time per step ~ N^p with p <= 1.05 from 132,651 up
 
 
 def per_method(table):

@@ -1,4 +1,4 @@
-"""Issue 5's stability suite: each hard case's physical metrics, pass or fail against the
+"""The stability suite: each hard case's physical metrics, pass or fail against the
 bounds stated in references/stability-bounds.toml, and the wall time.
 
 Each series names its hard case in `family` (e.g. `family = "shock"`); the case names the
