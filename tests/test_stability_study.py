@@ -8,7 +8,7 @@ import pytest
 
 from sphbench.analyses import stability
 from sphbench.analyses._hardcases import grid_scale_noise
-from sphbench.study import load_study
+from sphbench.study.load import load_study
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,7 +28,7 @@ def test_every_hard_case_of_the_study_has_metrics_and_bounds():
     every bound names a metric its case computes (caught here, not after an hour of runs)."""
     study = load_study(ROOT / "studies" / "stability.toml")
     bounds = tomllib.loads((ROOT / "references" / "stability-bounds.toml").read_text())
-    names = {stability.case_name(c.series) for c in study.cases}
+    names = {c.family for c in study.cases}
     assert names == set(stability.CASES) == set(bounds)
     for name, b in bounds.items():
         for key, v in b.items():
@@ -52,10 +52,11 @@ def test_grid_scale_noise_sees_noise_not_smooth_fields():
 
 
 def test_unknown_hard_case_is_refused():
-    class Case:
-        series = "nonsense:sph"
+    class Series:
+        label, family = "nonsense:sph", "nonsense"
 
     class Study:
         path = "studies/x.toml"
-    with pytest.raises(ValueError, match="unknown hard case 'nonsense'"):
-        stability.case_metrics(Case(), None, Study())
+        series = (Series(),)
+    with pytest.raises(ValueError, match=r"series\[0\]\.family' = 'nonsense'.*one of long-time"):
+        stability.check_study(Study())
