@@ -179,11 +179,11 @@ def test_fdtd_nodewise_kernel_matches_numpy_reference(dim, walls, direction):
     lv = rng.uniform(0.05, 0.4, q.shape[1:])
     v_now, v_next = rng.standard_normal(6), rng.standard_normal(6)
     args = (lp, lv, direction, grid.n, kinds, dim, v_now, v_next)
-    a, b = fdtd.kernel_vstep(q, *args), fdtd.reference_step(q, *args)
+    a, b = fdtd.kernel_step(q, *args), fdtd.reference_step(q, *args)
     assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
     # constant arrays are the scalar scheme
-    c = fdtd.kernel_vstep(q, np.full(q.shape[1:], 0.31), np.full(q.shape[1:], 0.27),
-                          *args[2:])
+    c = fdtd.kernel_step(q, np.full(q.shape[1:], 0.31), np.full(q.shape[1:], 0.27),
+                         *args[2:])
     d = fdtd.kernel_step(q, 0.31, 0.27, *args[2:])
     assert np.abs(c - d).max() <= 1e-14 * np.abs(d).max()
 

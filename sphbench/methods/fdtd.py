@@ -2,60 +2,33 @@
 
     p_t = -rho0 c^2 div v,    v_t = -grad p / rho0        (p: gauge pressure p - p0)
 
-Collocated grid with nodes on the walls (x_i = lower + i dx, i = 0..N; periodic axes drop the
-duplicate node i = N). A step is a MacCormack predictor with one-sided differences of one
-direction and a corrector with the other; the direction alternates from step to step (forward
-predictor on even steps, backward on odd ones), which removes the directional bias. In 1-D
-the pair is exactly Lax-Wendroff; the scheme is second order in space and time.
-
-Walls: one ghost layer per side. Rigid and piston walls mirror the state about the wall node
-(p even, normal velocity odd about the wall velocity V: v_ghost = 2 V - v_mirror) and hold the
-normal velocity of the wall node at V (0, or the piston's); periodic axes wrap. The predictor
-is evaluated on the ghost layer as well, so the corrector uses the interior stencil at the wall
-nodes too; for a rigid wall in 1-D this is exactly the scheme on the mirror-extended domain,
-hence second order up to the walls.
-
-Stability limit (von Neumann analysis of the two-step forward/backward cycle, confirmed by
-runs in tests/test_fdtd.py): c dt/dx <= 1 in 1-D (Lax-Wendroff), 1/2 in 2-D (0.5000) and
-0.4156 in 3-D (0.41567) -- below the 1/sqrt(d) often quoted. The unsplit scheme's one-sided
-mixed-derivative terms (A_x A_y D-_x D+_y, ...) turn the fourth-order damping of long waves
-running along a grid diagonal (2-D: (1, -1); 3-D: about (0.64, -0.54, -0.54)) into growth
-above these values: per step 3e-4 at 1.1x and 3e-3 at 1.2x the limit in 2-D and 3-D, while
-1-D at 1.02x grows 8 % per step. Mirror walls damp these modes (a rigid 2-D box survives 1.2x
-for 30000 steps), but the limit enforced is the wall-free one.
-
-Several media (scene [[media]]): the same scheme with node-wise K = rho0 c^2 and 1 / rho0 (the
-`_v*` kernels; a one-medium scene runs the scalar kernels, unchanged). Each node takes the
-average over its dual cell (`node_media`): rho0 the mean, K the harmonic mean, so a node on an
-interface has rho0 = (rho1 + rho2) / 2 -- the mass of its cell, which makes the central
-difference of the one-sided pressure gradients consistent there. Ghost coefficients mirror
-(or wrap) like the state. The time step follows the fastest medium (c = max c; no fdtd.c
-override). Measured on studies/scenes/two-media-z*.toml (tests/test_media.py): R and T to
-4e-5 (Z2/Z1 = 2) and 5e-3 (10, 5 nodes per transmitted width) at dx = w/50, converging at
-second order or faster.
-
-Arrays: the state is one float64 array q[field, z, y, x] (fields p, v_x, v_y, v_z, as many as
-the dimension needs), storage axes reversed so that x is the contiguous one; unused axes have
-length 1, used ones carry a ghost layer on each side (extended index = node index + 1).
+Collocated grid with nodes on the walls, alternating-direction MacCormack steps, mirror ghost
+layers at rigid and piston walls, node-wise coefficients for several media. The scheme, its
+stability limits (c dt/dx <= 1, 1/2, 0.4156 in 1-, 2-, 3-D) and the media averaging are
+derived in docs/fdtd.md.
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numba
 import numpy as np
 import pandas as pd
+from numba import types
+from numba.extending import overload
 
-from ..errors import ConfigError, UnstableRunError
+from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
+from .common import (UnstableSolveError, line_samples, plan_steps, progress_bar,
+                     raise_unstable, sound_speed, whole_cells)
 
 # how a scene is discretised with this method: `sphbench settings --method fdtd`
 SETTINGS = (
     Option("dx", "number", doc="grid spacing [m]", positive=True),
-    Option("dt", "number", None, "time step [s]; default: half the CFL limit",
+    Option("dt", "number", None, "largest time step [s]; default: half the CFL limit; "
+           "shortened so that each interval between recorded times is whole steps",
            positive=True, optional=True),
     Option("c", "number", None, "wave speed override [m/s]; default from the medium",
            positive=True, optional=True),
@@ -72,14 +45,30 @@ REFLECT, PERIODIC = 0, 1
 
 # =========================================================================== numba kernels
 
+def _at(coef, k, j, i):
+    """A stage coefficient at node (k, j, i): one number for every node (one medium) or an
+    array [z, y, x] over the storage extent (several media)."""
+    return coef if np.ndim(coef) == 0 else coef[k, j, i]
+
+
+@overload(_at, inline="always")
+def _at_compiled(coef, k, j, i):
+    # resolved when a kernel is compiled: a number stays a loop constant, so a one-medium run
+    # does the arithmetic of a scalar kernel; an array is read per node
+    if isinstance(coef, types.Array):
+        return lambda coef, k, j, i: coef[k, j, i]
+    return lambda coef, k, j, i: coef
+
+
 @numba.njit(cache=True)
 def _stage1(src, base, out, a, b, lp, lv, o, lo, hi):
-    """out = a base + b (src - dt A D src) with D the difference src[i+o] - src[i+o-1]."""
+    """out = a base + b (src - A D src) with D the difference src[i+o] - src[i+o-1] and A the
+    coefficients lp = dt K / dx (pressure row) and lv = dt / (rho0 dx) (velocity rows)."""
     for i in range(lo[0], hi[0]):
         dv = src[1, 0, 0, i + o] - src[1, 0, 0, i + o - 1]
         dp = src[0, 0, 0, i + o] - src[0, 0, 0, i + o - 1]
-        out[0, 0, 0, i] = a * base[0, 0, 0, i] + b * (src[0, 0, 0, i] - lp * dv)
-        out[1, 0, 0, i] = a * base[1, 0, 0, i] + b * (src[1, 0, 0, i] - lv * dp)
+        out[0, 0, 0, i] = a * base[0, 0, 0, i] + b * (src[0, 0, 0, i] - _at(lp, 0, 0, i) * dv)
+        out[1, 0, 0, i] = a * base[1, 0, 0, i] + b * (src[1, 0, 0, i] - _at(lv, 0, 0, i) * dp)
 
 
 @numba.njit(cache=True)
@@ -90,9 +79,10 @@ def _stage2(src, base, out, a, b, lp, lv, o, lo, hi):
             dvy = src[2, 0, j + o, i] - src[2, 0, j + o - 1, i]
             dpx = src[0, 0, j, i + o] - src[0, 0, j, i + o - 1]
             dpy = src[0, 0, j + o, i] - src[0, 0, j + o - 1, i]
-            out[0, 0, j, i] = a * base[0, 0, j, i] + b * (src[0, 0, j, i] - lp * (dvx + dvy))
-            out[1, 0, j, i] = a * base[1, 0, j, i] + b * (src[1, 0, j, i] - lv * dpx)
-            out[2, 0, j, i] = a * base[2, 0, j, i] + b * (src[2, 0, j, i] - lv * dpy)
+            cp, cv = _at(lp, 0, j, i), _at(lv, 0, j, i)
+            out[0, 0, j, i] = a * base[0, 0, j, i] + b * (src[0, 0, j, i] - cp * (dvx + dvy))
+            out[1, 0, j, i] = a * base[1, 0, j, i] + b * (src[1, 0, j, i] - cv * dpx)
+            out[2, 0, j, i] = a * base[2, 0, j, i] + b * (src[2, 0, j, i] - cv * dpy)
 
 
 @numba.njit(cache=True)
@@ -106,11 +96,12 @@ def _stage3(src, base, out, a, b, lp, lv, o, lo, hi):
                 dpx = src[0, k, j, i + o] - src[0, k, j, i + o - 1]
                 dpy = src[0, k, j + o, i] - src[0, k, j + o - 1, i]
                 dpz = src[0, k + o, j, i] - src[0, k + o - 1, j, i]
+                cp, cv = _at(lp, k, j, i), _at(lv, k, j, i)
                 out[0, k, j, i] = a * base[0, k, j, i] + b * (src[0, k, j, i]
-                                                              - lp * (dvx + dvy + dvz))
-                out[1, k, j, i] = a * base[1, k, j, i] + b * (src[1, k, j, i] - lv * dpx)
-                out[2, k, j, i] = a * base[2, k, j, i] + b * (src[2, k, j, i] - lv * dpy)
-                out[3, k, j, i] = a * base[3, k, j, i] + b * (src[3, k, j, i] - lv * dpz)
+                                                              - cp * (dvx + dvy + dvz))
+                out[1, k, j, i] = a * base[1, k, j, i] + b * (src[1, k, j, i] - cv * dpx)
+                out[2, k, j, i] = a * base[2, k, j, i] + b * (src[2, k, j, i] - cv * dpy)
+                out[3, k, j, i] = a * base[3, k, j, i] + b * (src[3, k, j, i] - cv * dpz)
 
 
 @numba.njit(cache=True)
@@ -177,7 +168,8 @@ def _hold_walls(q, wall_v, kinds, n, dim):
 
 @numba.njit(cache=True)
 def _step(q, qs, lp, lv, o, n, kinds, dim, v_now, v_next):
-    """One MacCormack step; o = 1: forward predictor / backward corrector, o = 0: reverse."""
+    """One MacCormack step; o = 1: forward predictor / backward corrector, o = 0: reverse.
+    lp, lv: numbers (one medium) or arrays [z, y, x] (several media), see `_stage1`."""
     lo = np.zeros(3, np.int64)
     hi = np.ones(3, np.int64)
     for a in range(dim):            # predictor also on the ghost layer its stencil reaches
@@ -246,111 +238,16 @@ def _energy(q, n, kinds, dim, inv2k, half_rho, cell):
 
 
 def kernel_step(q, lp, lv, o, n, kinds, dim, v_now, v_next):
-    """One step of the numba kernel on a copy of q (same arguments as `reference_step`)."""
+    """One step of the numba kernel on a copy of q (same arguments as `reference_step`): lp =
+    dt K / dx and lv = dt / (rho0 dx) numbers, or arrays [z, y, x] of the storage extent."""
     q = np.array(q, dtype=np.float64, copy=True)
     pad = [1] * (3 - dim)
-    _step(q, np.zeros_like(q), float(lp), float(lv), int(o),
+
+    def coefficient(c):
+        return np.ascontiguousarray(c, np.float64) if np.ndim(c) else float(c)
+    _step(q, np.zeros_like(q), coefficient(lp), coefficient(lv), int(o),
           np.array(list(n)[:dim] + pad, np.int64), np.array(list(kinds)[:dim] + pad, np.int64),
           dim, np.asarray(v_now, np.float64), np.asarray(v_next, np.float64))
-    return q
-
-
-# --------------------------------------------------------------- several media ([[media]])
-# The same scheme with node-wise coefficients kx = K / dx (K = rho0 c^2) and rx = 1 / (rho0
-# dx), arrays [z, y, x] over the storage extent (ghosts too). Separate kernels, so that a
-# scene with one medium runs the scalar code above unchanged.
-
-@numba.njit(cache=True)
-def _vstage1(src, base, out, a, b, h, kx, rx, o, lo, hi):
-    for i in range(lo[0], hi[0]):
-        dv = src[1, 0, 0, i + o] - src[1, 0, 0, i + o - 1]
-        dp = src[0, 0, 0, i + o] - src[0, 0, 0, i + o - 1]
-        out[0, 0, 0, i] = a * base[0, 0, 0, i] + b * (src[0, 0, 0, i] - h * kx[0, 0, i] * dv)
-        out[1, 0, 0, i] = a * base[1, 0, 0, i] + b * (src[1, 0, 0, i] - h * rx[0, 0, i] * dp)
-
-
-@numba.njit(cache=True)
-def _vstage2(src, base, out, a, b, h, kx, rx, o, lo, hi):
-    for j in range(lo[1], hi[1]):
-        for i in range(lo[0], hi[0]):
-            dvx = src[1, 0, j, i + o] - src[1, 0, j, i + o - 1]
-            dvy = src[2, 0, j + o, i] - src[2, 0, j + o - 1, i]
-            dpx = src[0, 0, j, i + o] - src[0, 0, j, i + o - 1]
-            dpy = src[0, 0, j + o, i] - src[0, 0, j + o - 1, i]
-            lp, lv = h * kx[0, j, i], h * rx[0, j, i]
-            out[0, 0, j, i] = a * base[0, 0, j, i] + b * (src[0, 0, j, i] - lp * (dvx + dvy))
-            out[1, 0, j, i] = a * base[1, 0, j, i] + b * (src[1, 0, j, i] - lv * dpx)
-            out[2, 0, j, i] = a * base[2, 0, j, i] + b * (src[2, 0, j, i] - lv * dpy)
-
-
-@numba.njit(cache=True)
-def _vstage3(src, base, out, a, b, h, kx, rx, o, lo, hi):
-    for k in range(lo[2], hi[2]):
-        for j in range(lo[1], hi[1]):
-            for i in range(lo[0], hi[0]):
-                dvx = src[1, k, j, i + o] - src[1, k, j, i + o - 1]
-                dvy = src[2, k, j + o, i] - src[2, k, j + o - 1, i]
-                dvz = src[3, k + o, j, i] - src[3, k + o - 1, j, i]
-                dpx = src[0, k, j, i + o] - src[0, k, j, i + o - 1]
-                dpy = src[0, k, j + o, i] - src[0, k, j + o - 1, i]
-                dpz = src[0, k + o, j, i] - src[0, k + o - 1, j, i]
-                lp, lv = h * kx[k, j, i], h * rx[k, j, i]
-                out[0, k, j, i] = a * base[0, k, j, i] + b * (src[0, k, j, i]
-                                                              - lp * (dvx + dvy + dvz))
-                out[1, k, j, i] = a * base[1, k, j, i] + b * (src[1, k, j, i] - lv * dpx)
-                out[2, k, j, i] = a * base[2, k, j, i] + b * (src[2, k, j, i] - lv * dpy)
-                out[3, k, j, i] = a * base[3, k, j, i] + b * (src[3, k, j, i] - lv * dpz)
-
-
-@numba.njit(cache=True)
-def _vstage(src, base, out, a, b, h, kx, rx, o, lo, hi, dim):
-    if dim == 1:
-        _vstage1(src, base, out, a, b, h, kx, rx, o, lo, hi)
-    elif dim == 2:
-        _vstage2(src, base, out, a, b, h, kx, rx, o, lo, hi)
-    else:
-        _vstage3(src, base, out, a, b, h, kx, rx, o, lo, hi)
-
-
-@numba.njit(cache=True)
-def _vstep(q, qs, h, kx, rx, o, n, kinds, dim, v_now, v_next):
-    """`_step` with node-wise coefficients."""
-    lo = np.zeros(3, np.int64)
-    hi = np.ones(3, np.int64)
-    for a in range(dim):
-        lo[a] = 1 - o
-        hi[a] = n[a] + 2 - o
-    _fill_ghosts(q, v_now, kinds, n, dim)
-    _vstage(q, q, qs, 0.0, 1.0, h, kx, rx, o, lo, hi, dim)
-    for a in range(dim):
-        lo[a] = 1
-        hi[a] = n[a] + 1
-    _vstage(qs, q, q, 0.5, 0.5, h, kx, rx, 1 - o, lo, hi, dim)
-    _hold_walls(q, v_next, kinds, n, dim)
-
-
-@numba.njit(cache=True)
-def _vadvance(q, qs, nsteps, first, h, kx, rx, n, kinds, dim, wall_v, pidx, pw, probes):
-    """`_advance` with node-wise coefficients."""
-    for s in range(nsteps):
-        o = 1 - (first + s) % 2
-        _vstep(q, qs, h, kx, rx, o, n, kinds, dim, wall_v[s], wall_v[s + 1])
-        for k in range(pidx.shape[0]):
-            acc = 0.0
-            for c in range(pidx.shape[1]):
-                acc += pw[k, c] * q[0, pidx[k, c, 0], pidx[k, c, 1], pidx[k, c, 2]]
-            probes[s, k] = acc
-
-
-def kernel_vstep(q, lp, lv, o, n, kinds, dim, v_now, v_next):
-    """One step of the node-wise kernel on a copy of q; lp = dt K / dx and lv = dt / (rho0 dx)
-    arrays [z, y, x] of the storage extent (as `reference_step` takes them)."""
-    q = np.array(q, dtype=np.float64, copy=True)
-    pad = [1] * (3 - dim)
-    _vstep(q, np.zeros_like(q), 1.0, np.ascontiguousarray(lp, np.float64),
-           np.ascontiguousarray(lv, np.float64), int(o),
-           np.array(list(n)[:dim] + pad, np.int64), np.array(list(kinds)[:dim] + pad, np.int64),
-           dim, np.asarray(v_now, np.float64), np.asarray(v_next, np.float64))
     return q
 
 
@@ -358,7 +255,7 @@ def kernel_vstep(q, lp, lv, o, n, kinds, dim, v_now, v_next):
 
 def reference_step(q, lp, lv, o, n, kinds, dim, v_now, v_next):
     """One step in plain numpy (same algorithm as `_step`); returns the new state. lp, lv:
-    scalars, or arrays [z, y, x] of the storage extent (node-wise, as `_vstep`)."""
+    scalars, or arrays [z, y, x] of the storage extent (several media)."""
     q = q.copy()
     _np_fill(q, v_now, kinds, n, dim)
     qs = np.zeros_like(q)
@@ -500,19 +397,6 @@ def cfl_limit(dim, dx, c):
     return CFL[dim] * dx / c
 
 
-def _axis_nodes(length, dx, source, axis):
-    ratio = length / dx
-    cells = round(ratio)
-    if abs(ratio - cells) > 1e-9 * ratio:
-        raise ConfigError(source, "fdtd.dx", dx,
-                          f"the domain length along {AXES[axis]} ({length:.6g} m) must be an "
-                          f"integer multiple of dx (L/dx = {ratio:.9g})")
-    if dx > length / 2:
-        raise ConfigError(source, "fdtd.dx", dx, f"must be <= half the domain length along "
-                                                 f"{AXES[axis]} ({length / 2:.6g} m)")
-    return cells
-
-
 def _wall_kinds(walls, dim, source):
     """walls: {'x_lower': 'rigid', ...} -> per-axis REFLECT / PERIODIC."""
     kinds = []
@@ -532,10 +416,8 @@ def _wall_kinds(walls, dim, source):
 def make_grid(lower, upper, dx, walls, source="<solve>"):
     dim = len(lower)
     kinds = _wall_kinds(walls, dim, source)
-    n = []
-    for a in range(dim):
-        cells = _axis_nodes(upper[a] - lower[a], dx, source, a)
-        n.append(cells if kinds[a] == PERIODIC else cells + 1)
+    cells = whole_cells([upper[a] - lower[a] for a in range(dim)], dx, "fdtd.dx", source)
+    n = [m if kinds[a] == PERIODIC else m + 1 for a, m in enumerate(cells)]
     return Grid(tuple(float(v) for v in lower), float(dx), tuple(n),
                 tuple(k == PERIODIC for k in kinds)), kinds
 
@@ -549,14 +431,8 @@ def _check_dt(dim, dx, dt, c, source):
                           f"{c * dt / dx:.4g})")
 
 
-def _speed(scene, settings):
-    if scene.media:            # the time step follows the fastest medium (no override)
-        return float(scene.c_max)
-    return float(settings.get("c") or scene.medium.c)
-
-
 def _time_step(scene, settings):
-    c = _speed(scene, settings)
+    c = sound_speed(scene, settings)      # with [[media]]: the fastest medium (no override)
     dt = settings.get("dt")
     if dt is None:
         dt = DEFAULT_CFL_FRACTION * cfl_limit(scene.dim, settings["dx"], c)
@@ -570,8 +446,8 @@ def check(scene, settings):
     if scene.media and settings.get("c") is not None:
         raise ConfigError(source, "fdtd.c", settings["c"], "a wave-speed override is not "
                           "allowed with [[media]]: each medium has its own speed")
-    _check_dt(scene.dim, settings["dx"], _time_step(scene, settings), _speed(scene, settings),
-              source)
+    _check_dt(scene.dim, settings["dx"], _time_step(scene, settings),
+              sound_speed(scene, settings), source)
 
 
 # =========================================================================== driver
@@ -616,28 +492,11 @@ class Solution:
         return pd.DataFrame(cols)
 
 
-class FDTDUnstableError(UnstableRunError):
-    def __init__(self, message, partial):
-        super().__init__(message)
-        self.partial = partial
-
-
 def _initial(value, pts, shape):
     if value is None:
         return np.zeros(shape)
     arr = np.asarray(value(pts) if callable(value) else value, float)
     return np.broadcast_to(arr, shape) if arr.size == 1 else arr.reshape(shape)
-
-
-def _segments(times, dt):
-    """(t0, t1, steps, h): equal steps h <= dt per output interval, so that the time grid hits
-    every output time exactly."""
-    out, t0 = [], 0.0
-    for t1 in times:
-        m = math.ceil((t1 - t0) / dt * (1 - 1e-12)) if t1 > t0 else 0
-        out.append((t0, t1, m, (t1 - t0) / m if m else 0.0))
-        t0 = t1
-    return out
 
 
 class _Walls:
@@ -749,18 +608,16 @@ class _State:
             _np_fill_coefficient(arr, self.kinds, self.n, self.dim)
         self.z_max = float(np.max(np.sqrt(rho * bulk)))
         self.c_nodes_max = float(np.max(np.sqrt(bulk / rho)))
-        start = time.perf_counter()
-        _vadvance(self.q.copy(), self.qs.copy(), 0, 0, 0.0, self.kx, self.rx, self.n,
-                  self.kinds, self.dim, np.zeros((1, 6)), self.pidx, self.pw,
-                  np.zeros((0, len(self.pidx))))
+        start = time.perf_counter()          # the node-wise variant of the kernels
+        _advance(self.q.copy(), self.qs.copy(), 0, 0, self.kx, self.rx, self.n, self.kinds,
+                 self.dim, np.zeros((1, 6)), self.pidx, self.pw, np.zeros((0, len(self.pidx))))
         return time.perf_counter() - start
 
     def advance(self, steps, first, h, wall_v, probes_out):
         if self.kx is not None:
-            _vadvance(self.q, self.qs, steps, first, h, self.kx, self.rx, self.n, self.kinds,
-                      self.dim, wall_v, self.pidx, self.pw, probes_out)
-            return
-        lp, lv = self.rho0 * self.c ** 2 * h / self.grid.dx, h / (self.rho0 * self.grid.dx)
+            lp, lv = h * self.kx, h * self.rx
+        else:
+            lp, lv = self.rho0 * self.c ** 2 * h / self.grid.dx, h / (self.rho0 * self.grid.dx)
         _advance(self.q, self.qs, steps, first, lp, lv, self.n, self.kinds, self.dim, wall_v,
                  self.pidx, self.pw, probes_out)
 
@@ -798,7 +655,7 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
     dt is the largest step: each output interval uses ceil(interval / dt) equal steps. The
     CFL limit is not enforced here (see `check`); the runtime guard stops a diverging run.
     on_output(t, p, v) is called at each output time. Returns a `Solution`; a guard stop
-    raises FDTDUnstableError (an UnstableRunError) carrying the partial Solution.
+    raises UnstableSolveError (an UnstableRunError) carrying the partial Solution.
     media: None (c, rho0 everywhere) or media(points (N, dim)) -> (rho0 (N,), K = rho0 c^2
     (N,)): node-wise coefficients (`node_media`); c should then be the largest speed (the
     guard's message reports c dt / dx with it).
@@ -811,27 +668,26 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
     if media is not None:
         compile_s += st.set_media(media)
         z_bound = st.z_max
-    segs = _segments([float(t) for t in times], dt)
-    total = sum(m for _, _, m, _ in segs)
+    plan = plan_steps(times, dt)
+    total = sum(stop.steps for stop in plan)
     sol = Solution(grid, probe_t=np.zeros(total + 1),
                    probe_p=np.zeros((total + 1, len(st.pidx))), compile_time_s=compile_s,
-                   dt_max=max([h for *_, h in segs] + [0.0]))
+                   dt_max=max([stop.dt for stop in plan] + [0.0]))
     st.hold_walls(wall.table(np.zeros(1))[0])
     sol.probe_p[0] = st.probes_now()
     e0 = st.energy()[0]
     diag = [(0.0, 0, e0, 0.0)]
-    bar = _progress_bar(total) if progress else None
-    start, step, io_s = time.perf_counter(), 0, 0.0
+    bar = progress_bar(progress, total, "fdtd")
+    start, step, io_s, t0 = time.perf_counter(), 0, 0.0, 0.0
 
     def close():          # wall time: stepping, guards and probes; not the output callbacks
         sol.steps, sol.wall_time_s = step, time.perf_counter() - start - io_s
         sol.probe_t, sol.probe_p = sol.probe_t[:step + 1], sol.probe_p[:step + 1]
         sol.diagnostics = pd.DataFrame(diag, columns=["t", "step", "energy",
                                                       "energy_injected_bound"])
-        if bar is not None:
-            bar.close()
+        bar.close()
 
-    for t0, t1, m, h in segs:
+    for t1, m, h, _, _ in plan:
         for done in range(0, m, guard_interval):
             chunk = min(guard_interval, m - done)
             t_lev = t0 + h * np.arange(done, done + chunk + 1)
@@ -848,25 +704,17 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
             if not finite or e > GROWTH_LIMIT * max(ref, 1e-300):
                 close()
                 msg = _unstable_message(step, t_lev[-1], e, ref, finite, worst, st.q, grid, c, h)
-                raise FDTDUnstableError(msg, sol)
-            if bar is not None:
-                bar.update(chunk)
+                raise UnstableSolveError(msg, sol)
+            bar.update(chunk)
         p, v = st.fields()
         sol.outputs.append((t1, p, v))
         if on_output is not None:
             t_cb = time.perf_counter()
             on_output(t1, p, v)
             io_s += time.perf_counter() - t_cb
+        t0 = t1
     close()
     return sol
-
-
-def _progress_bar(total):
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=total, desc="fdtd", unit="step")
 
 
 def _unstable_message(step, t, e, ref, finite, worst, q, grid, c, h):
@@ -890,7 +738,8 @@ def _unstable_message(step, t, e, ref, finite, worst, q, grid, c, h):
 def run(scene, settings, out_dir=None, progress=False):
     """Run a scene; snapshots stream to out_dir (RunWriter), probes every step."""
     check(scene, settings)
-    c, dx, dt = _speed(scene, settings), float(settings["dx"]), _time_step(scene, settings)
+    c, dx = sound_speed(scene, settings), float(settings["dx"])
+    dt = _time_step(scene, settings)
     writer = RunWriter(out_dir)
     result = Result(method="fdtd", scene=scene.name, settings=dict(settings),
                     meta={"c": c, "dt": dt, "cfl": c * dt / dx, "cfl_limit": CFL[scene.dim]})
@@ -903,16 +752,13 @@ def run(scene, settings, out_dir=None, progress=False):
     def on_output(t, p, v):
         if t not in snaps:
             return
-        extra = {}
-        for k, line in enumerate(scene.lines):
-            pts = line.points()
-            extra[f"line{k}_x"] = pts
-            extra[f"line{k}_p"] = grid.interpolate(p, pts)
-        snap = Snapshot(t, x_nodes, p, v, extra)
+        snap = Snapshot(t, x_nodes, p, v,
+                        line_samples(scene.lines, lambda pts: grid.interpolate(p, pts)))
         result.snapshots.append(snap)
         writer.snapshot(snap)
 
     fns = {p.wall: p.velocity for p in scene.pistons}
+
     def node_media(pts):
         prop = scene.medium_properties(pts)
         return prop["rho0"], prop["K"]
@@ -921,10 +767,9 @@ def run(scene, settings, out_dir=None, progress=False):
         sol = solve(scene.lower, scene.upper, dx, dt, c, scene.medium.rho0, scene.walls, fns,
                     v_init, p_init, times, scene.probes, settings.get("guard_interval", 100),
                     on_output, progress, scene.source, media=media)
-    except FDTDUnstableError as err:
+    except UnstableSolveError as err:
         _fill_result(result, err.partial)
-        writer.finish(result, status="unstable", message=str(err))
-        raise
+        raise_unstable(result, writer, str(err), error=err)
     _fill_result(result, sol)
     writer.finish(result)
     return result

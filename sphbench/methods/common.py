@@ -1,0 +1,205 @@
+"""Plumbing the methods share, written once: the whole-cell check of a spacing, the wave-speed
+override, the step plan that lands on every recorded time, the progress bar, line samples for
+snapshots, and the end of a run a guard stopped (its partial result written, then the error)."""
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import ConfigError, UnstableRunError
+
+AXES = "xyz"
+
+
+# =========================================================================== grid cells
+
+def whole_cells(lengths, spacing, key, source, *, min_cells=2, rel_tol=1e-9, unit="cells"):
+    """Cells of size `spacing` along each domain length; ConfigError naming `key` and the
+    spacing unless every length is a whole number of them (to rel_tol) and at least min_cells.
+    """
+    cells = []
+    for a, length in enumerate(lengths):
+        ratio = length / spacing
+        n = round(ratio)
+        if abs(ratio - n) > rel_tol * ratio:
+            raise ConfigError(source, key, spacing,
+                              f"must divide the domain length along {AXES[a]} ({length:.6g} m) "
+                              f"into a whole number of {unit} (length / spacing = {ratio:.9g})")
+        if n < min_cells:
+            raise ConfigError(source, key, spacing,
+                              f"must be <= the domain length along {AXES[a]} / {min_cells} "
+                              f"({length / min_cells:.6g} m): at least {min_cells} {unit} along "
+                              "each axis")
+        cells.append(int(n))
+    return cells
+
+
+# =========================================================================== wave speed
+
+def sound_speed(scene, settings):
+    """The wave speed a method discretises for: settings["c"] when given, else the medium's;
+    with [[media]] the fastest medium's (methods refuse an override there)."""
+    if scene.media:
+        return float(scene.c_max)
+    return float(settings.get("c") or scene.medium.c)
+
+
+# =========================================================================== step plan
+
+class Stop(NamedTuple):
+    """One recorded time of a step plan."""
+    t: float        # the recorded time
+    steps: int      # steps since the previous stop (from t = 0 for the first)
+    dt: float       # their length
+    step: int       # steps from t = 0 to the last time level at or before t
+    rem: float      # t minus the time of that level: 0 when t is on the time grid
+
+
+class OffGridTimes(ValueError):
+    """No common step <= dt_max puts every recorded time on the time grid."""
+
+
+EXACT_MAX_DENOMINATOR = 10 ** 7   # "exact": times are fractions p/q of the end, q <= this
+EXACT_TIME_TOL = 1e-10            # ... to this (relative to the end)
+EXACT_MAX_STEP_FACTOR = 10        # ... and the common step is at most this much below dt_max
+MOST_STEP_TOL = 1e-7              # "most": |t / h - integer| below this is on the grid
+MOST_MAX_SEARCH = 20000           # ... step counts tried (from the fewest, up to about 2x)
+
+
+def plan_steps(times, dt_max, *, common=None, rel_tol=1e-12, abs_tol=0.0, end=None):
+    """Steps from t = 0 through the recorded `times` (sorted, duplicates dropped), none longer
+    than dt_max, landing on the times exactly; returns one `Stop` per time.
+
+    common=None: each interval between recorded times gets its own equal steps,
+      max(1, ceil(interval / dt_max * (1 - rel_tol) - abs_tol)) of them (a time equal to the
+      previous one, t = 0 first, takes none): rel_tol and abs_tol keep a ratio a rounding error
+      above an integer from adding a step.
+    common="exact": one step for the whole run, end / M with M the fewest steps >= the
+      smallest count that puts every time on a whole step (the times must be simple fractions
+      of the end; OffGridTimes otherwise).
+    common="most": one step end / M, M from the smallest count up to about twice it, putting
+      the most times on the grid (then the fewest steps); a time off it has rem > 0.
+    end: the end of the run for a common step (default the last time).
+    """
+    times = sorted({float(t) for t in times})
+    if common is None:
+        return _per_interval(times, dt_max, rel_tol, abs_tol)
+    end = times[-1] if end is None else float(end)
+    m0 = max(1, math.ceil(end / dt_max * (1 - rel_tol) - abs_tol))
+    if common == "exact":
+        total = _exact_count(times, end, m0)
+    elif common == "most":
+        total = _most_count(times, end, m0)
+    else:
+        raise ValueError(f"common step: None, 'exact' or 'most', not {common!r}")
+    h = end / total
+    stops, prev = [], 0
+    for t in times:
+        if common == "exact":
+            k, rem = int(round(t / h)), 0.0
+        else:
+            s = t / h
+            on_grid = abs(s - round(s)) <= MOST_STEP_TOL
+            k = int(round(s)) if on_grid else int(math.floor(s))
+            rem = 0.0 if on_grid else t - k * h
+            k = min(k, total)
+        stops.append(Stop(t, k - prev, h, k, rem))
+        prev = k
+    return stops
+
+
+def _per_interval(times, dt_max, rel_tol, abs_tol):
+    stops, t0, step = [], 0.0, 0
+    for t in times:
+        if t > t0:
+            m = max(1, math.ceil((t - t0) / dt_max * (1 - rel_tol) - abs_tol))
+            h = (t - t0) / m
+        else:
+            m, h = 0, 0.0
+        step += m
+        stops.append(Stop(t, m, h, step, 0.0))
+        t0 = t
+    return stops
+
+
+def _exact_count(times, end, m0):
+    """The fewest steps >= m0 on which every time is a whole step: a multiple of the common
+    denominator of the times as fractions of the end."""
+    den = 1
+    for t in times:
+        frac = Fraction(t / end).limit_denominator(EXACT_MAX_DENOMINATOR)
+        if abs(float(frac) - t / end) > EXACT_TIME_TOL:
+            raise OffGridTimes(f"{t!r} s is no simple fraction of the end {end!r} s")
+        den = den * frac.denominator // math.gcd(den, frac.denominator)
+    total = den * math.ceil(m0 / den)
+    if total > EXACT_MAX_STEP_FACTOR * m0 + 1000:
+        raise OffGridTimes(f"a common step needs {total} steps, more than "
+                           f"{EXACT_MAX_STEP_FACTOR} x the {m0} dt_max allows")
+    return total
+
+
+def _most_count(times, end, m0):
+    cand = np.arange(m0, m0 + min(m0 + 16, MOST_MAX_SEARCH))
+    ratios = np.outer(np.asarray(times) / end, cand)             # t_k / h for h = end / M
+    hits = np.sum(np.abs(ratios - np.round(ratios)) <= MOST_STEP_TOL, axis=0)
+    return int(cand[np.argmax(hits)])          # most times on the grid, then fewest steps
+
+
+# =========================================================================== observation
+
+class _NoBar:
+    def update(self, n=1):
+        pass
+
+    def close(self):
+        pass
+
+
+def progress_bar(enabled, total, desc, leave=True):
+    """A tqdm bar over `total` steps, or one that does nothing (disabled, or no tqdm)."""
+    if enabled:
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return _NoBar()
+        return tqdm(total=total, desc=desc, unit="step", leave=leave)
+    return _NoBar()
+
+
+def line_samples(lines, sample):
+    """Snapshot entries of the recorded lines: line{k}_x, the points of scene.lines[k], and
+    line{k}_p = sample(those points)."""
+    extra = {}
+    for k, line in enumerate(lines):
+        pts = line.points()
+        extra[f"line{k}_x"] = pts
+        extra[f"line{k}_p"] = sample(pts)
+    return extra
+
+
+# =========================================================================== guard stops
+
+class UnstableSolveError(UnstableRunError):
+    """A solver's runtime guard stopped it; .partial holds what it had computed."""
+
+    def __init__(self, message, partial):
+        super().__init__(message)
+        self.partial = partial
+
+
+def raise_unstable(result, writer, message, *, probes=None, diagnostics=None, cost=None,
+                   error=None):
+    """End a run its guard stopped: keep what it recorded (the given probes, diagnostics and
+    cost go into result; snapshots already streamed stay), write the run directory with status
+    "unstable" and the message, then raise `error` (default UnstableRunError(message))."""
+    if probes is not None:
+        result.probes = probes
+    if diagnostics is not None:
+        result.diagnostics = diagnostics
+    if cost is not None:
+        result.cost = cost
+    writer.finish(result, status="unstable", message=message)
+    raise error if error is not None else UnstableRunError(message)
