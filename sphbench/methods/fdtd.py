@@ -21,7 +21,7 @@ from numba.extending import overload
 from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
-from .common import (UnstableSolveError, line_samples, plan_steps, progress_bar,
+from .common import (AXES, UnstableSolveError, line_samples, plan_steps, progress_bar,
                      raise_unstable, sound_speed, whole_cells)
 
 # how a scene is discretised with this method: `sphbench settings --method fdtd`
@@ -36,7 +36,6 @@ SETTINGS = (
 )
 
 
-AXES = "xyz"
 CFL = {1: 1.0, 2: 0.5, 3: 0.4156}      # max c dt / dx of the alternating MacCormack scheme
 DEFAULT_CFL_FRACTION = 0.5             # default dt: half the stability limit
 GROWTH_LIMIT = 1e3                     # guard: energy above 1e3 x max(initial, injected)

@@ -3,85 +3,10 @@ k-space pseudospectral scheme, rigid walls by the method of images.
 
     p_t = -rho0 c^2 div v,    v_t = -grad p / rho0        (p: gauge pressure p - p0)
 
-Engine. k-wave-python's NumPy backend is ``kwave.solvers.kspace_solver.Simulation``; the public
-``kwave.kspaceFirstOrder(kgrid, medium, source, sensor, *, pml_size, pml_alpha, pml_inside,
-use_sg, use_kspace, smooth_p0, backend="python", device="cpu", dtype, quiet, ...)`` validates
-its input (``kwave.solvers.validation.validate_simulation``), optionally pads and smooths, and
-calls ``Simulation(...).run()``. This adapter runs the same validation and builds the same
-``Simulation`` (use_sg=True, use_kspace=True, float64, pml_size 0, pml_alpha 0, p0 not
-smoothed), then drives it with the documented ``setup()`` / ``step()`` interface, so that the
-full pressure field can be read at the snapshot steps without recording every field of every
-step (tests/test_kwave.py checks that the result equals ``kspaceFirstOrder``'s bit for bit).
-
-Offline import. ``import kwave`` (0.6.2, kwave/__init__.py) checks for its C++ binaries and,
-when they are missing, downloads them with ``urllib.request.urlretrieve`` at import time; there
-is no environment variable to skip it, and offline the URLError aborts the import. The NumPy
-backend needs no binary, so `_import_kwave` imports the package once, lazily (only when this
-method runs), with ``urllib.request.urlretrieve`` temporarily replaced by a stub that raises
-TimeoutError without touching the network -- the branch kwave's own downloader handles by
-logging and carrying on -- and with logging muted for that import only; the real urlretrieve
-is put back afterwards (also inside kwave). Nothing in site-packages is changed.
-
-Time stepping and exactness. With use_sg and use_kspace, k-Wave's leapfrog uses the
-operators i k exp(+-i k dx/2) kappa with kappa = sinc(c |k| dt / 2), so in a homogeneous
-lossless medium every Fourier mode obeys p^{n+1} - 2 cos(c|k|dt) p^n + p^{n-1} = 0, i.e. the
-phase is exact for any dt; and its start from p0 (u(-dt/2) = dt/(2 rho0) grad_kappa p0) is
-exactly the sampled solution p(t) = cos(c|k|t) p0. A band-limited linear case is therefore
-reproduced to rounding error (tests/test_kwave.py: standing modes of rigid 1-D / 2-D boxes
-within 3e-15 of the amplitude in pressure, 1.5e-14 in velocity; bound asserted 1e-12).
-source.p0 is passed unsmoothed (smooth_p0=False: k-Wave's default Blackman smoothing would
-filter the data).
-
-Rigid walls by images. Each rigid axis of length L with N cells becomes a periodic axis of
-length 2L and 2N cells: the physical cells x_i = lower + (i + 1/2) dx, i < N, followed by their
-mirror image about the upper wall (which, periodically continued, is also the image about the
-lower wall). Pressure and tangential velocity are extended evenly, the normal velocity oddly;
-the even/odd symmetry is preserved by the evolution, so the normal velocity vanishes on the
-walls and the physical half is exactly the rigid-box solution. Periodic scene axes stay
-periodic with N cells (same cell-centred points). The PML is switched off (pml_size 0,
-pml_alpha 0; the adapter asserts that all PML factors are exactly 1). Piston walls are refused.
-
-Initial velocity. k-Wave's only initial condition is the pressure source.p0 (its velocity
-sources u_mask/ux are time-varying injections on the staggered grid at t = -dt/2, not an
-initial state). An initial velocity u0 (profile gaussian_velocity) is reduced exactly:
-split u0 = u0_par + u0_perp (gradient / solenoidal parts, spectrally on the extended grid);
-u0_perp is steady and makes no pressure; the pressure solves p(0) = 0, p_t(0) = f with
-f = -rho0 c^2 div u0, i.e. p(t) = sin(wt)/w f per mode, w = c |k|. If Q is k-Wave's field from
-p0 = q, Q_n = cos(n theta) q per mode (theta = w dt), the trapezoid sum of the samples is
-dt [Q_0/2 + Q_1 + ... + Q_{n-1} + Q_n/2] = dt cot(theta/2) sin(n theta) / 2 q, so starting
-from the pre-filtered q = M f, M = tan(theta/2) / (theta/2) (M(0) = 1), it equals
-sin(w n dt)/w f exactly, pointwise in space (so probes and lines follow from the same running
-sums). Exact to rounding, no quadrature error; M needs theta/2 < pi/2 for every grid mode, which
-the CFL limit below guarantees. The velocity is v_n = u0_perp + F^-1[i k Q^_n /
-(rho0 c^2 |k|^2 M)] (= u0_par cos(w t) per mode). For a pressure start (gaussian_pressure,
-standing_mode) the pressure is Q_n itself and v_n = -(1/rho0) grad of the time integral of p,
-again dt M applied to the trapezoid sum. A state with both a velocity and a pressure runs two
-k-Wave simulations and adds them (linearity). Note: an initial normal velocity that does not
-vanish on a rigid wall is odd-extended with a jump (Gibbs); that is the data, not the method.
-
-Sampling. dt is one fixed step (k-Wave's kgrid has one dt): the largest dt <= the requested
-one (kwave.dt, else kwave.cfl dx / c) that makes every snapshot time and time.end an integer
-number of steps. Snapshots are the cell-centred grid of the physical box. Lines and probes use
-trigonometric (band-limited, exact for this representation) interpolation on the extended
-periodic grid (kwave.interpolation = "spectral", default) or multilinear on that grid
-("linear"); probes are sampled every step.
-
-Stability / accuracy limit: c dt / dx <= 2 / (pi sqrt(dim)) (k-Wave's pseudospectral limit,
-Tabei et al. 2002, that validate_simulation warns about); enforced by `check`.
-For this homogeneous, lossless, k-space-corrected scheme every mode obeys
-p^{n+1} - 2 cos(c|k|dt) p^n + p^{n-1} = 0, which is bounded at any dt (a 2-D pulse run at 10x
-the limit keeps its energy to 1e-14): the limit guards accuracy and the velocity-start filter
-M, not a blow-up. Runtime guard (every GUARD_INTERVAL steps, or settings["guard_interval"], and
-at the last step): non-finite pressure / velocity, or acoustic potential energy above
-GROWTH_LIMIT x the initial energy, stops the run with status "unstable" (what was recorded is
-written) and an UnstableRunError naming the step, time, worst cell and likely cause.
-
-Cost: wall_time_s is the time-stepping loop (k-Wave steps, running sums, probe sampling);
-snapshot assembly and writing are reported apart as output_time_s. compile_time_s = the one-off
-import of kwave (first use in the process, else 0) + setup (kWaveGrid, Simulation.setup,
-initial data, spectral operators). steps = time steps of size dt (k-Wave's Nt = steps + 1: its
-first step() call only installs p0). dof = cells of the physical box; dof_simulated = points
-of the simulated (2^rigid-axes times larger) grid, times the number of k-Wave runs.
+The adapter builds k-Wave's own `Simulation` and steps it, imports kwave without its download
+of binaries, reduces an initial velocity exactly to pressure starts, and runs one fixed step on
+which every snapshot lies. The derivations (exactness, images, the velocity start, limits,
+cost) are in docs/kwave.md.
 """
 from __future__ import annotations
 
@@ -89,14 +14,15 @@ import logging
 import math
 import sys
 import time
-from fractions import Fraction
 
 import numpy as np
 import pandas as pd
 
-from ..errors import ConfigError, UnstableRunError
+from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
+from .common import (AXES, OffGridTimes, line_samples, plan_steps, progress_bar, raise_unstable,
+                     sound_speed, whole_cells)
 
 # how a scene is discretised with this method: `sphbench settings --method kwave`
 SETTINGS = (
@@ -113,10 +39,7 @@ SETTINGS = (
 )
 
 
-AXES = "xyz"
 DEFAULT_CFL = 0.3
-TIME_TOL = 1e-10            # relative tolerance for a snapshot time to be a whole step
-MAX_STEP_FACTOR = 10        # commensurate dt may shrink the step at most this much
 SUPPORTED = "k-Wave adapter supports rigid and periodic walls"
 GUARD_INTERVAL = 100        # steps between runtime health checks (settings key guard_interval)
 GROWTH_LIMIT = 1e3          # guard: acoustic potential energy above 1e3 x the initial energy
@@ -171,24 +94,8 @@ def _import_kwave():
 
 # =========================================================================== validation
 
-def _speed(scene, settings):
-    return float(settings.get("c") or scene.medium.c)
-
-
 def _cells(scene, dx):
-    out = []
-    for a, length in enumerate(scene.length):
-        ratio = length / dx
-        n = round(ratio)
-        if abs(ratio - n) > 1e-9 * ratio:
-            raise ConfigError(scene.source, "kwave.dx", dx,
-                              f"the domain length along {AXES[a]} ({length:.6g} m) must be an "
-                              f"integer multiple of dx (L/dx = {ratio:.9g})")
-        if n < 2:
-            raise ConfigError(scene.source, "kwave.dx", dx, f"must be <= half the domain length "
-                                                            f"along {AXES[a]} ({length / 2:.6g} m)")
-        out.append(int(n))
-    return out
+    return whole_cells(scene.length, dx, "kwave.dx", scene.source)
 
 
 def _rigid_axes(scene):
@@ -206,7 +113,7 @@ def _rigid_axes(scene):
 
 
 def _dt_max(scene, settings):
-    c, dx = _speed(scene, settings), float(settings["dx"])
+    c, dx = sound_speed(scene, settings), float(settings["dx"])
     dt = settings.get("dt")
     if dt is not None:
         key, value = "kwave.dt", float(dt)
@@ -226,26 +133,19 @@ def _dt_max(scene, settings):
 def time_grid(scene, dt_max):
     """(dt, total steps, {step: [snapshot times]}): one fixed dt <= dt_max hitting every
     snapshot time and time.end on a whole step."""
-    t_end = scene.t_end
-    n_min = max(1, math.ceil(t_end / dt_max * (1 - 1e-12)))
-    den = 1
-    for t in scene.snapshots:
-        frac = Fraction(t / t_end).limit_denominator(10 ** 7)
-        if abs(float(frac) - t / t_end) > TIME_TOL:
-            den = None
-            break
-        den = den * frac.denominator // math.gcd(den, frac.denominator)
-    if den is None or den * math.ceil(n_min / den) > MAX_STEP_FACTOR * n_min + 1000:
+    try:
+        plan = plan_steps(list(scene.snapshots) + [scene.t_end], dt_max, common="exact",
+                          end=scene.t_end)
+    except OffGridTimes:
         raise ConfigError(scene.source, "record.snapshots", list(scene.snapshots),
                           "k-Wave runs with one fixed time step; the snapshot times must be "
-                          f"simple fractions of time.end = {t_end:g} s so that a step <= "
-                          f"{dt_max:.4g} s divides all of them")
-    n = den * math.ceil(n_min / den)
-    dt = t_end / n
+                          f"simple fractions of time.end = {scene.t_end:g} s so that a step <= "
+                          f"{dt_max:.4g} s divides all of them") from None
+    step_of = {stop.t: stop.step for stop in plan}
     at = {}
     for t in scene.snapshots:
-        at.setdefault(int(round(t / dt)), []).append(t)
-    return dt, n, at
+        at.setdefault(step_of[t], []).append(t)
+    return plan[0].dt, step_of[float(scene.t_end)], at
 
 
 def check(scene, settings):
@@ -427,7 +327,7 @@ def run(scene, settings, out_dir=None, progress=False):
     check(scene, settings)
     kw, import_s = _import_kwave()
     t_setup = time.perf_counter()
-    c, rho0, dx = _speed(scene, settings), scene.medium.rho0, float(settings["dx"])
+    c, rho0, dx = sound_speed(scene, settings), scene.medium.rho0, float(settings["dx"])
     dt, nsteps, snap_at = time_grid(scene, _dt_max(scene, settings))
     method = settings.get("interpolation") or "spectral"
     box = Box(scene.lower, dx, _cells(scene, dx), _rigid_axes(scene))
@@ -453,17 +353,9 @@ def run(scene, settings, out_dir=None, progress=False):
         "initial_route": [r.kind for r in runs], "interpolation": method,
         "pml_active": False, "kwave_version": kw["version"],
         "kwave_backend": "python (NumPy), kwave.solvers.kspace_solver.Simulation"})
-    lines = [ln.points() for ln in scene.lines]
-    line_w = [box.weights(pts, method) for pts in lines]
     probe_p = np.zeros((nsteps + 1, len(scene.probes)))
     diag = []
-    bar = None
-    if progress:
-        try:
-            from tqdm import tqdm
-            bar = tqdm(total=nsteps, desc="kwave", unit="step")
-        except ImportError:
-            bar = None
+    bar = progress_bar(progress, nsteps, "kwave")
 
     def output(step):
         fields = [r.fields() for r in runs]
@@ -474,11 +366,8 @@ def run(scene, settings, out_dir=None, progress=False):
         energy = float(np.sum(p ** 2 / (2 * rho0 * c ** 2) + 0.5 * rho0 * np.sum(v ** 2, axis=1))
                        * dx ** box.dim)
         for t in snap_at[step]:
-            extra = {}
-            for k, pts in enumerate(lines):
-                extra[f"line{k}_x"] = pts
-                extra[f"line{k}_p"] = Box.contract(p_ext, line_w[k])
-            snap = Snapshot(t, x, p, v, extra)
+            snap = Snapshot(t, x, p, v, line_samples(
+                scene.lines, lambda pts: Box.contract(p_ext, box.weights(pts, method))))
             result.snapshots.append(snap)
             writer.snapshot(snap)
             diag.append((t, step, energy))
@@ -503,11 +392,10 @@ def run(scene, settings, out_dir=None, progress=False):
             if not ok:
                 why = _guard(runs, box, x, e0, rho0, c, dt) or "non-finite values in a snapshot"
                 break
-        if bar is not None and step:
+        if step:
             bar.update(1)
     wall = time.perf_counter() - start - io_s
-    if bar is not None:
-        bar.close()
+    bar.close()
 
     done = step
     t_probe = dt * np.arange(done + 1)
@@ -531,10 +419,8 @@ def run(scene, settings, out_dir=None, progress=False):
                  "reduce kwave.dt or kwave.cfl" if lam > lim * (1 + 1e-12) else
                  f"c dt/dx = {lam:.4g} is within k-Wave's limit {lim:.4g}; check the initial "
                  "state (finite, resolved on the grid)")
-        msg = (f"k-Wave run unstable at step {done}, t = {done * dt:.6g} s: {why}. "
-               f"Likely cause: {cause}")
-        writer.finish(result, status="unstable", message=msg)
-        raise UnstableRunError(msg)
+        raise_unstable(result, writer, f"k-Wave run unstable at step {done}, t = "
+                       f"{done * dt:.6g} s: {why}. Likely cause: {cause}")
     writer.finish(result)
     return result
 
@@ -559,7 +445,7 @@ def _guard(runs, box, x, e0, rho0, c, dt):
             bad = ~np.isfinite(arr)
             if bad.any():
                 idx = np.unravel_index(int(np.argmax(bad)), arr.shape)
-                where = tuple(round(box.lower[a] + (i + 0.5) * box.dx, 12)
+                where = tuple(round(float(box.lower[a] + (i + 0.5) * box.dx), 12)
                               for a, i in enumerate(idx))
                 return (f"non-finite {name} at simulated cell {tuple(int(i) for i in idx)} "
                         f"(x = {where} m, on the image-extended grid)")

@@ -2,67 +2,10 @@
 
     p_tt = c^2 lap p,   as   u_t = v,  v_t = c^2 lap u   (py-pde's WavePDE, fields u, v)
 
-with u = p (gauge pressure p - p0) and v = p_t. Linear acoustics (p_t = -rho0 c^2 div w,
-w_t = -grad p / rho0, w the acoustic velocity) gives this equation for p, with the initial
-data u(0) = p(0) and v(0) = p_t(0) = -rho0 c^2 div w(0).
-
-Grid: py-pde's CartesianGrid over the scene box, cells of size dx (cell-centred points
-x_i = lower + (i + 1/2) dx); the Laplacian is py-pde's standard second-order (2 d + 1)-point
-stencil. Rigid walls are Neumann conditions on p ({"derivative": 0}: the ghost cell mirrors
-the first cell), periodic walls a periodic grid axis; pistons are refused (a moving wall
-needs an inhomogeneous, time-dependent Neumann condition dp/dn = -rho0 dV/dt and the
-displacement it implies -- not implemented here).
-
-Initial rate v(0) = -rho0 c^2 div w(0) is analytic for every profile in sphbench.scene:
-zero for "rest", "gaussian_pressure" and "standing_mode" (no initial velocity), and for
-"gaussian_velocity" (w = A g, g = exp(-|x - x0|^2 / width^2)) div w = -2 g sum_a A_a
-(x_a - x0_a) / width^2. Any other profile falls back to a fourth-order central difference
-of `Initial.fields` with step 1e-3 dx (truncation ~ 1e-12 (dx / L_feature)^4, round-off
-~ 1e-13 |w| / dx: far below the scheme's own O(dx^2) error).
-
-Time stepping: py-pde's RungeKuttaSolver with adaptive=False -- the classical fourth-order
-Runge-Kutta method at a fixed step. Its stability region meets the imaginary axis on
-|z| <= 2 sqrt(2); the semi-discrete wave equation has eigenvalues +-i c sqrt(mu) with mu the
-eigenvalues of -lap_h, at most 4 d / dx^2 (periodic, reached by the checkerboard mode of an
-even grid; Neumann cells stay just below it). Hence the limit
-
-    c dt / dx <= sqrt(2 / d):  1.4142 (1-D), 1.0 (2-D), 0.8165 (3-D),
-
-enforced wall-free as for fdtd (tests/test_pypde.py runs 0.99 x and 1.02 x the limit). Below
-it RK4 damps slightly (|R(iy)|^2 = 1 - y^6/72 + y^8/576). py-pde's other fixed-step explicit
-steppers -- "euler" (|1 + iy| > 1) and "adams-bashforth" (AB2) -- have no stable step for
-an undamped wave equation (their stability regions touch the imaginary axis only at 0), so
-check() refuses them; "crank-nicolson" is implicit and iterates to a fixed point with an
-absolute tolerance, and is not offered.
-
-Snapshot times: py-pde's fixed stepper takes round((t1 - t0) / dt) steps of exactly dt, and
-every distinct dt is a fresh numba compilation. One step h = t_end / M <= dt is chosen for
-the whole run so that every snapshot time is an integer number of steps (M searched from
-ceil(t_end / dt) up to about twice that: the most snapshot times on the grid, then the
-fewest steps); a snapshot left off the grid (times not commensurate) is taken by one extra
-RK4 step of the remaining length on a copy of the state, done by py-pde's numpy backend
-(same scheme, no compilation), while the run continues on the uniform grid.
-
-Compilation: py-pde compiles (numba.jit with explicit signatures, no on-disk cache) the
-right-hand side, the single step and the step loop inside `solver.make_stepper(state, dt)`;
-the closures capture dt, the grid and the boundary conditions, so every make_stepper
-(hence every `PDEBase.solve` / `Controller.run`) compiles again, also within one process.
-This module builds the stepper once per run and times make_stepper plus one step on a
-scratch copy as compile_time_s; wall_time_s is the stepping loop (with probes and guards).
-Steppers are kept per process for identical (grid, walls, dt, c, stepper, backend), the only
-things they capture, so a repeated discretisation reuses one (compile_time_s ~ 0,
-meta["stepper_reused"] = True); on 2 cores the first numba stepper of a process took ~24-34 s
-and each further one ~11 s (2-D, any grid size).
-
-Velocity in snapshots: WavePDE does not carry the acoustic velocity. It is reconstructed
-exactly in the continuum as w(t) = w(0) - grad(Phi) / rho0 with Phi = int_0^t p, and
-lap Phi = (p_t(t) - p_t(0)) / c^2 (from p_tt = c^2 lap p): a Poisson solve diagonalised by
-the DCT-II (Neumann axes) and the FFT (periodic axes) for the same 2 d + 1 stencil, then a
-central-difference gradient (mirror ghost at rigid walls).
-
-Probes and line samples: multilinear interpolation of the cell values, with py-pde's ghost
-cells at the walls (Neumann: the ghost equals the first cell, so the value is constant over
-the half cell next to a wall -- correct to O(dx^2) since dp/dn = 0 there).
+with u = p (gauge pressure p - p0) and v = p_t = -rho0 c^2 div w (w the acoustic velocity),
+on a cell-centred grid with Neumann (rigid) or periodic walls, fixed-step RK4 (limit
+c dt/dx <= sqrt(2 / d)), one step length per run, and the velocity reconstructed for
+snapshots. Derivations, the choice of step and the compilation cost are in docs/pypde.md.
 """
 from __future__ import annotations
 
@@ -73,17 +16,19 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..errors import ConfigError, UnstableRunError
+from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
+from .common import (AXES, UnstableSolveError, line_samples, plan_steps, progress_bar,
+                     raise_unstable, sound_speed, whole_cells)
 
 # how a scene is discretised with this method: `sphbench settings --method pypde`
 SETTINGS = (
     Option("dx", "number", doc="cell size [m] (cell-centred py-pde CartesianGrid)",
            positive=True),
     Option("dt", "number", None, "largest time step [s]; default: half the stability "
-           "limit; shrunk so that every snapshot is a whole step", positive=True,
-           optional=True),
+           "limit; shrunk so that the most snapshots are whole steps (one extra step of the "
+           "remainder takes the others)", positive=True, optional=True),
     Option("stepper", "string", "runge-kutta", "py-pde fixed-step solver (euler and "
            "adams-bashforth are refused: unstable for the wave equation)",
            choices=("runge-kutta", "euler", "adams-bashforth")),
@@ -95,7 +40,6 @@ SETTINGS = (
 )
 
 
-AXES = "xyz"
 RK4_IMAGINARY_REACH = 2.0 * math.sqrt(2.0)     # RK4 stability on the imaginary axis
 UNSTABLE_STEPPERS = {
     "euler": "explicit Euler amplifies every oscillation, |1 + i omega dt| > 1, at any dt",
@@ -104,8 +48,6 @@ UNSTABLE_STEPPERS = {
 }
 DEFAULT_FRACTION = 0.5          # default dt: half the stability limit
 GROWTH_LIMIT = 1e3              # guard: wave energy above 1e3 x its initial value
-STEP_TOL = 1e-7                 # |t / h - integer| below this counts as on the time grid
-MAX_SEARCH = 20000              # step counts tried when looking for a common step
 STEPPER_CACHE_SIZE = 8          # compiled steppers kept per process (same grid, dt, c, bc)
 _STEPPER_CACHE = {}
 
@@ -132,15 +74,11 @@ def amplification(y):
 
 # =========================================================================== validation
 
-def _speed(scene, settings):
-    return float(settings.get("c") or scene.medium.c)
-
-
 def _time_step(scene, settings):
     dt = settings.get("dt")
     if dt is None:
         dt = DEFAULT_FRACTION * stability_limit(scene.dim, float(settings["dx"]),
-                                                _speed(scene, settings))
+                                                sound_speed(scene, settings))
     return float(dt)
 
 
@@ -159,19 +97,7 @@ def _periodic_axes(scene, source):
 
 
 def _cells(scene, dx, source):
-    shape = []
-    for a, length in enumerate(scene.length):
-        ratio = length / dx
-        n = round(ratio)
-        if abs(ratio - n) > 1e-9 * ratio:
-            raise ConfigError(source, "pypde.dx", dx,
-                              f"the domain length along {AXES[a]} ({length:.6g} m) must be an "
-                              f"integer multiple of dx (L/dx = {ratio:.9g})")
-        if n < 2:
-            raise ConfigError(source, "pypde.dx", dx, f"must be <= half the domain length "
-                                                      f"along {AXES[a]} ({length / 2:.6g} m)")
-        shape.append(int(n))
-    return tuple(shape)
+    return tuple(whole_cells(scene.length, dx, "pypde.dx", source))
 
 
 def check(scene, settings):
@@ -190,7 +116,7 @@ def check(scene, settings):
                           f"{UNSTABLE_STEPPERS[stepper]}; use runge-kutta")
     if stepper != "runge-kutta":
         raise ConfigError(source, "pypde.stepper", stepper, "allowed: runge-kutta")
-    c, dt = _speed(scene, settings), _time_step(scene, settings)
+    c, dt = sound_speed(scene, settings), _time_step(scene, settings)
     limit = stability_limit(scene.dim, dx, c, stepper)
     if dt > limit * (1 + 1e-12):
         raise ConfigError(source, "pypde.dt", dt,
@@ -362,28 +288,6 @@ def initial_state(scene, grid, c):
     return p0, rate, w0
 
 
-# =========================================================================== time grid
-
-def time_grid(times, dt_max):
-    """One step h <= dt_max for the whole run; returns (h, total steps, [(t, step, rem)])
-    with t = step h + rem for each output time (rem = 0 on the grid)."""
-    times = sorted(float(t) for t in times)
-    t_end = times[-1]
-    m0 = max(1, math.ceil(t_end / dt_max * (1 - 1e-12)))
-    cand = np.arange(m0, m0 + min(m0 + 16, MAX_SEARCH))        # at most ~2x the steps
-    ratios = np.outer(np.asarray(times) / t_end, cand)          # t_k / h for h = t_end / M
-    hits = np.sum(np.abs(ratios - np.round(ratios)) <= STEP_TOL, axis=0)
-    total = int(cand[np.argmax(hits)])          # most times on the grid, then fewest steps
-    h = t_end / total
-    plan = []
-    for t in times:
-        s = t / h
-        k = int(round(s)) if abs(s - round(s)) <= STEP_TOL else int(math.floor(s))
-        rem = 0.0 if abs(s - round(s)) <= STEP_TOL else t - k * h
-        plan.append((t, min(k, total), rem))
-    return h, total, plan
-
-
 # =========================================================================== driver
 
 @dataclass
@@ -411,12 +315,6 @@ class Solution:
         return pd.DataFrame(self.diagnostics, columns=["t", "step", "wave_energy", "max_abs_p"])
 
 
-class PyPDEUnstableError(UnstableRunError):
-    def __init__(self, message, partial):
-        super().__init__(message)
-        self.partial = partial
-
-
 def _solver(eq, stepper, backend):
     from pde.solvers import AdamsBashforthSolver, EulerSolver, RungeKuttaSolver
     if stepper == "runge-kutta":
@@ -433,8 +331,11 @@ def solve(grid, c, p0, rate0, times, dt_max, probes=(), stepper="runge-kutta",
           progress=False):
     """Advance (p, p_t) from t = 0 through every time in `times` (the last one ends it).
 
-    No stability check here (see `check`); a guard stops a diverging run with
-    PyPDEUnstableError carrying the partial Solution. on_output(t, p, p_t) at each time.
+    One step h <= dt_max for the whole run (py-pde compiles a stepper per step length), the
+    one that puts the most output times on the time grid (`common.plan_steps`, "most"); an
+    output time off it is taken by one extra step of the remaining length on a copy of the
+    state. No stability check here (see `check`); a guard stops a diverging run with
+    UnstableSolveError carrying the partial Solution. on_output(t, p, p_t) at each time.
     """
     from pde import FieldCollection, ScalarField, WavePDE
 
@@ -443,7 +344,8 @@ def solve(grid, c, p0, rate0, times, dt_max, probes=(), stepper="runge-kutta",
     state = FieldCollection([ScalarField(pg, np.asarray(p0, float).reshape(grid.shape)),
                              ScalarField(pg, np.asarray(rate0, float).reshape(grid.shape))],
                             labels=["u", "v"])
-    h, total, plan = time_grid(times, dt_max)
+    plan = plan_steps(times, dt_max, common="most")
+    h, total = plan[-1].dt, plan[-1].step
     sol = Solution(grid, dt=h)
 
     # ---- build (compile) the stepper once, and take one step on a scratch copy
@@ -494,7 +396,7 @@ def solve(grid, c, p0, rate0, times, dt_max, probes=(), stepper="runge-kutta",
             io_s += time.perf_counter() - t_cb
 
     def outputs_at(step, t_grid):
-        for t, k, rem in plan:
+        for t, _, _, k, rem in plan:
             if k != step:
                 continue
             if rem > 0.0:
@@ -503,25 +405,23 @@ def solve(grid, c, p0, rate0, times, dt_max, probes=(), stepper="runge-kutta",
             else:
                 emit(t, state.data[0].reshape(-1).copy(), state.data[1].reshape(-1).copy())
 
-    bar = _progress_bar(total) if progress else None
+    bar = progress_bar(progress, total, "pypde")
     start = time.perf_counter()
     outputs_at(0, 0.0)
-    out_steps = sorted({k for _, k, _ in plan if k > 0})
+    out_steps = sorted({stop.step for stop in plan if stop.step > 0})
     step = 0
 
     def close():
         sol.steps = step
         sol.wall_time_s = time.perf_counter() - start - io_s
-        if bar is not None:
-            bar.close()
+        bar.close()
 
     while step < total:
         nxt = min([total, (step // guard_interval + 1) * guard_interval]
                   + [k for k in out_steps if k > step][:1]
                   + ([(step // probe_interval + 1) * probe_interval] if len(probes) else []))
         step_fn(state, step * h, nxt * h)
-        if bar is not None:
-            bar.update(nxt - step)
+        bar.update(nxt - step)
         step = nxt
         t_now = _time_of(step, h, plan)
         if len(probes) and (step % probe_interval == 0 or step == total):
@@ -533,7 +433,7 @@ def solve(grid, c, p0, rate0, times, dt_max, probes=(), stepper="runge-kutta",
             sol.diagnostics.append((t_now, step, e, amax))
             if not np.isfinite(e) or e > GROWTH_LIMIT * max(e0, 1e-300):
                 close()
-                raise PyPDEUnstableError(_unstable_message(step, t_now, e, e0, grid, c, h,
+                raise UnstableSolveError(_unstable_message(step, t_now, e, e0, grid, c, h,
                                                            stepper), sol)
         outputs_at(step, step * h)
     close()
@@ -542,18 +442,10 @@ def solve(grid, c, p0, rate0, times, dt_max, probes=(), stepper="runge-kutta",
 
 def _time_of(step, h, plan):
     """The time of a grid step; the output times themselves where they fall on it."""
-    for t, k, rem in plan:
-        if k == step and rem == 0.0:
-            return t
+    for stop in plan:
+        if stop.step == step and stop.rem == 0.0:
+            return stop.t
     return step * h
-
-
-def _progress_bar(total):
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=total, desc="pypde", unit="step")
 
 
 def _unstable_message(step, t, e, e0, grid, c, h, stepper):
@@ -572,7 +464,8 @@ def run(scene, settings, out_dir=None, progress=False):
     """Run a scene; snapshots stream to out_dir (RunWriter), probes every probe_interval
     steps (default every step)."""
     check(scene, settings)
-    c, dx, dt = _speed(scene, settings), float(settings["dx"]), _time_step(scene, settings)
+    c, dx = sound_speed(scene, settings), float(settings["dx"])
+    dt = _time_step(scene, settings)
     stepper = settings.get("stepper", "runge-kutta")
     backend = settings.get("backend", "numba")
     grid = make_grid(scene, dx)
@@ -595,11 +488,7 @@ def run(scene, settings, out_dir=None, progress=False):
             return
         phi = grid.poisson((pt - rate0) / c ** 2)
         v = w0 - grid.gradient(phi) / rho0
-        extra = {"p_t": pt}
-        for k, line in enumerate(scene.lines):
-            pts = line.points()
-            extra[f"line{k}_x"] = pts
-            extra[f"line{k}_p"] = grid.interpolate(p, pts)
+        extra = {"p_t": pt, **line_samples(scene.lines, lambda pts: grid.interpolate(p, pts))}
         snap = Snapshot(t, x, p, v, extra)
         result.snapshots.append(snap)
         writer.snapshot(snap)
@@ -608,10 +497,9 @@ def run(scene, settings, out_dir=None, progress=False):
         sol = solve(grid, c, p0, rate0, times, dt, scene.probes, stepper, backend,
                     settings.get("probe_interval", 1), settings.get("guard_interval", 100),
                     on_output, progress)
-    except PyPDEUnstableError as err:
+    except UnstableSolveError as err:
         _fill_result(result, err.partial, len(scene.probes), c)
-        writer.finish(result, status="unstable", message=str(err))
-        raise
+        raise_unstable(result, writer, str(err), error=err)
     _fill_result(result, sol, len(scene.probes), c)
     writer.finish(result)
     return result
