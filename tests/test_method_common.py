@@ -112,12 +112,15 @@ def test_whole_cells_counts_and_refuses_naming_key_and_value():
     with pytest.raises(ConfigError) as err:                    # y: one cell, fewer than 2
         whole_cells((0.1, 0.05), 0.05, "pypde.dx", "s.toml")
     assert err.value.key == "pypde.dx" and err.value.value == 0.05
-    assert "along y / 2 (0.025 m)" in str(err.value) and "at least 2 cells" in str(err.value)
+    assert "along y / 2 (0.025 m)" in str(err.value) and "2 or more cells" in str(err.value)
     # SPH's form: a looser tolerance, one particle is enough, its own unit in the message
     assert whole_cells((0.1,), 0.1 * (1 + 1e-7), "sph.spacing", "s", min_cells=1,
                        rel_tol=1e-6, unit="particles") == [1]
     with pytest.raises(ConfigError, match="whole number of particles"):
         whole_cells((0.1,), 0.07, "sph.spacing", "s", min_cells=1, rel_tol=1e-6,
+                    unit="particles")
+    with pytest.raises(ConfigError, match="whole number of particles"):  # 0.4 rounds to 0
+        whole_cells((0.1,), 0.25, "sph.spacing", "s", min_cells=1, rel_tol=1e-6,
                     unit="particles")
 
 

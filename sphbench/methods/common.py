@@ -31,8 +31,8 @@ def whole_cells(lengths, spacing, key, source, *, min_cells=2, rel_tol=1e-9, uni
         if n < min_cells:
             raise ConfigError(source, key, spacing,
                               f"must be <= the domain length along {AXES[a]} / {min_cells} "
-                              f"({length / min_cells:.6g} m): at least {min_cells} {unit} along "
-                              "each axis")
+                              f"({length / min_cells:.6g} m), so that each axis holds "
+                              f"{min_cells} or more {unit}")
         cells.append(int(n))
     return cells
 

@@ -613,7 +613,7 @@ class _State:
         return time.perf_counter() - start
 
     def advance(self, steps, first, h, wall_v, probes_out):
-        if self.kx is not None:
+        if self.kx is not None:      # the products h K / dx the stages would form per node
             lp, lv = h * self.kx, h * self.rx
         else:
             lp, lv = self.rho0 * self.c ** 2 * h / self.grid.dx, h / (self.rho0 * self.grid.dx)
