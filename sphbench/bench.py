@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pandas as pd
 
-from .methods.sph.solver import _System, warmup
+from .methods.sph.solver import ParticleSystem, warmup
 from .scene import scene_from_dict
 from .settings import resolve
 
@@ -48,7 +48,7 @@ def _settings(**kw):
 
 
 def _system(scene, settings, seed=0):
-    sysm = _System(scene, settings)
+    sysm = ParticleSystem(scene, settings)
     P = sysm.parts
     rng = np.random.default_rng(seed)
     P.v[:] += 1e-3 * rng.standard_normal(P.v.shape) * (P.kind == 0)[:, None]

@@ -135,7 +135,7 @@ def grid_scale_noise(x, p, h, kernel="cubic_spline"):
     particles and on grid nodes alike (same spacing-sized h)."""
     from scipy.spatial import cKDTree
 
-    from .kernels import W, support
+    from .methods.sph.kernels import W, support
     x = np.atleast_2d(np.asarray(x, dtype=float))
     if x.shape[0] == 1 and np.ndim(p) == 1 and len(p) > 1:
         x = x.T

@@ -14,7 +14,7 @@ from scipy.interpolate import RegularGridInterpolator
 from scipy.sparse.linalg import spsolve
 from scipy.spatial import cKDTree
 
-from .kernels import W, support
+from .methods.sph.kernels import W, support
 
 
 def sample_pressure(result, snap, points, scene):

@@ -7,9 +7,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from sphbench import dispersion as D
-from sphbench import kernels
 from sphbench import metrics as M
+from sphbench.methods.sph import kernels
+from sphbench.methods.sph.theory import dispersion as D
 
 KERNELS = ("cubic_spline", "wendland_c2", "quintic_spline")
 MED = D.PAPER_MEDIUM                      # p0 = 101320 Pa, rho0 = 1, gamma = 1.4

@@ -27,7 +27,7 @@ from sphbench.errors import ConfigError, UnstableRunError
 from sphbench.methods import exact, fdtd
 from sphbench.methods.sph import solver as sph
 from sphbench.methods.sph.particles import build_particles
-from sphbench.methods.sph.spectrum import rest_spectrum
+from sphbench.methods.sph.theory.spectrum import rest_spectrum
 from sphbench.methods.sph.terms import select_terms
 from sphbench.scene import load_scene, scene_from_dict
 from sphbench.settings import resolve

@@ -6,8 +6,8 @@ import pytest
 from sphbench import metrics
 from sphbench.methods import exact
 from sphbench.methods.sph import solver
-from sphbench.methods.sph.reference import correction_numpy
-from sphbench.methods.sph.rhs import n_moments
+from sphbench.methods.sph.pairs.pair_loop import n_moments
+from sphbench.methods.sph.pairs.reference import correction_numpy
 from sphbench.methods.sph.walls import make_ghosts
 from sphbench.scene import load_scene
 from sphbench.settings import resolve
@@ -46,9 +46,10 @@ def test_correction_conserves_momentum_and_energy(dim):
     conserve momentum (sum m a = 0) and energy (sum m (du + v . a) = 0) to round-off. Full
     pressure: with background subtraction the momentum and energy equations use different
     pressures and energy is not conserved exactly, corrected or not."""
-    from sphbench.kernels import kernel_id, sigma, support
-    from sphbench.methods.sph.rates import pair_rates
-    from sphbench.methods.sph.rhs import make_rhs
+    from sphbench.methods.sph.kernels import Smoothing
+    from sphbench.methods.sph.pairs.pair_list import pair_rates
+    from sphbench.methods.sph.pairs.pair_loop import make_pair_loop
+    from sphbench.methods.sph.terms import Terms
     rng = np.random.default_rng(3)
     side = {2: 14, 3: 7}[dim]
     g = np.meshgrid(*[np.arange(side)] * dim, indexing="ij")
@@ -58,10 +59,10 @@ def test_correction_conserves_momentum_and_energy(dim):
     p = 101325.0 * (1 + 0.01 * rng.standard_normal(len(x)))
     m = 1e-3 ** dim * (1 + 0.05 * rng.random(len(x)))
     kern = "cubic_spline"
-    rhs = make_rhs(dim, kernel_id(kern), False, False, True)
-    drho, acc, du, _ = pair_rates(rhs, x, v, rho, p, m, len(x), h=1.4e-3, kappa=support(kern),
-                                  sig=sigma(kern, dim), p0=0.0, gamma=1.4, alpha=0.0,
-                                  beta=0.0, eta2=0.01)
+    rhs = make_pair_loop(Terms(dim, kern, gradient_correction=True))
+    drho, acc, du, _ = pair_rates(rhs, x, v, rho, p, m, len(x),
+                                  smoothing=Smoothing.of(kern, dim, 1.4e-3), p0=0.0, gamma=1.4,
+                                  alpha=0.0, beta=0.0, eta2=0.01)
     scale = np.sum(m[:, None] * np.abs(acc))
     assert np.max(np.abs(np.sum(m[:, None] * acc, axis=0))) < 1e-13 * scale
     work = np.sum(m * du) + np.sum(m[:, None] * v * acc)
@@ -74,7 +75,7 @@ def test_mirror_ghosts_carry_the_reflected_correction():
     sc = box_scene(2, walls="rigid", length=0.012)
     st = dict(sph_settings(background_pressure=True, gradient_correction=True, disorder=0.2))
     st["dt_used"] = st["dt"]
-    sysm = solver._System(sc, st)
+    sysm = solver.ParticleSystem(sc, st)
     P = sysm.parts
     sysm.evaluate(P.x, P.v, P.rho, P.u, 0.0)
     pl = sysm.plist

@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from sphbench import kernels as K
-from sphbench.methods.sph.neighbours import brute_force_counts, neighbour_counts
-from sphbench.methods.sph.rates import pair_rates
-from sphbench.methods.sph.reference import rhs_numpy
-from sphbench.methods.sph.rhs import make_rhs
+from sphbench.methods.sph import kernels as K
+from sphbench.methods.sph.pairs.cells import brute_force_counts, neighbour_counts
+from sphbench.methods.sph.pairs.pair_list import pair_rates
+from sphbench.methods.sph.pairs.pair_loop import make_pair_loop
+from sphbench.methods.sph.pairs.reference import rhs_numpy
+from sphbench.methods.sph.terms import Terms
 
 SHELL = {1: 2.0, 2: 2 * math.pi, 3: 4 * math.pi}
 
@@ -90,15 +91,14 @@ def test_compiled_rhs_matches_numpy(dim, kernel, av, bg):
     n_active = n - n // 5          # the last fifth act as ghosts: neighbours only
     active = np.arange(n) < n_active
     alpha, beta = (1.0, 2.0) if av else (0.0, 0.0)
-    rhs = make_rhs(dim, K.kernel_id(kernel), av, bg)
-    got = pair_rates(rhs.serial, x, v, rho, p, m, n_active, h=h, kappa=K.support(kernel),
-                     sig=K.sigma(kernel, dim), p0=p0, gamma=gamma, alpha=alpha, beta=beta,
-                     eta2=0.01)[:3]
+    rhs = make_pair_loop(Terms(dim, kernel, artificial_viscosity=av, background_pressure=bg))
+    sm = K.Smoothing.of(kernel, dim, h)
+    got = pair_rates(rhs.serial, x, v, rho, p, m, n_active, smoothing=sm, p0=p0, gamma=gamma,
+                     alpha=alpha, beta=beta, eta2=0.01)[:3]
     # the threaded variant is a second compilation of the same code: checked where every
     # term is on or every optional term is off (compiling all 36 costs minutes on a cold cache)
-    got_par = pair_rates(rhs.parallel, x, v, rho, p, m, n_active, h=h,
-                         kappa=K.support(kernel), sig=K.sigma(kernel, dim), p0=p0, gamma=gamma,
-                         alpha=alpha, beta=beta, eta2=0.01)[:3] \
+    got_par = pair_rates(rhs.parallel, x, v, rho, p, m, n_active, smoothing=sm, p0=p0,
+                         gamma=gamma, alpha=alpha, beta=beta, eta2=0.01)[:3] \
         if av == bg else got
     ref = rhs_numpy(x, v, rho, p, c, m, active, kernel=kernel, h=h, p0=p0, alpha=alpha,
                     beta=beta, eta2=0.01, background_pressure=bg)
@@ -113,7 +113,7 @@ def test_compiled_rhs_matches_numpy(dim, kernel, av, bg):
 def test_corrected_rhs_matches_numpy(dim):
     """Corrected SPH (kernel-gradient correction) against the dense numpy form, on a jittered
     lattice with ghosts; and its moment matrices make the gradient of a linear field exact."""
-    from sphbench.methods.sph.reference import correction_numpy, pair_geometry
+    from sphbench.methods.sph.pairs.reference import correction_numpy, pair_geometry
     kernel = "cubic_spline"
     n = {1: 60, 2: 144, 3: 343}[dim]
     x, v, rho, p, m = _random_set(dim, n, seed=dim + 17)
@@ -121,10 +121,10 @@ def test_corrected_rhs_matches_numpy(dim):
     c = np.sqrt(gamma * p / rho)
     n_active = n - n // 5
     active = np.arange(n) < n_active
-    rhs = make_rhs(dim, K.kernel_id(kernel), False, True, True)
-    got = pair_rates(rhs.serial, x, v, rho, p, m, n_active, h=h, kappa=K.support(kernel),
-                     sig=K.sigma(kernel, dim), p0=p0, gamma=gamma, alpha=0.0, beta=0.0,
-                     eta2=0.01)[:3]
+    rhs = make_pair_loop(Terms(dim, kernel, background_pressure=True, gradient_correction=True))
+    got = pair_rates(rhs.serial, x, v, rho, p, m, n_active,
+                     smoothing=K.Smoothing.of(kernel, dim, h), p0=p0, gamma=gamma, alpha=0.0,
+                     beta=0.0, eta2=0.01)[:3]
     ref = rhs_numpy(x, v, rho, p, c, m, active, kernel=kernel, h=h, p0=p0, alpha=0.0,
                     beta=0.0, eta2=0.01, background_pressure=True, gradient_correction=True)
     plain = rhs_numpy(x, v, rho, p, c, m, active, kernel=kernel, h=h, p0=p0, alpha=0.0,
@@ -141,3 +141,73 @@ def test_corrected_rhs_matches_numpy(dim):
     f = x @ a
     est = np.einsum("j,ij,ija->ia", m / rho, f[None, :] - f[:, None], grad)
     assert np.max(np.abs(est[active] - a)) <= 1e-9 * np.max(np.abs(a))
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_each_term_matches_its_reference(dim):
+    """Every compiled physics term of the pair loop, called on its own pair by pair, against
+    the numpy reference function of the same name."""
+    from sphbench.methods.sph.pairs import pair_loop as C
+    from sphbench.methods.sph.pairs import reference as R
+    n, kernel, h, p0, gamma = {1: 12, 2: 25, 3: 27}[dim], "cubic_spline", 1.4e-3, 101320.0, 1.4
+    alpha, beta, eta2 = 1.0, 2.0, 0.01
+    x, v, rho, p, m = _random_set(dim, n, seed=dim + 27)
+    dx, r, g = R.pair_geometry(x, kernel, h)
+    grad = g[:, :, None] * dx
+    dv = v[:, None, :] - v[None, :, :]
+    vdotx = np.sum(dv * dx, axis=-1)
+    vdotg = np.sum(dv * grad, axis=-1)
+    c = R.sound_speed(gamma, p, rho)
+    L = R.correction_numpy(x, rho, m, np.ones(n, bool), kernel=kernel, h=h)
+    # the compiled L storage: symmetric entries (00), (00 01 11), (00 01 02 11 12 22)
+    ent = [(a, b) for a in range(dim) for b in range(a, dim)]
+    rec = np.array([[Li[a, b] for a, b in ent] for Li in L])
+    li_order = [(0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2)]  # corrected_gradient reads li so
+
+    P_mom, P_full = R.pressure_terms(p, rho, p0, True)
+    for i in range(n):
+        assert C.pressure_term(p[i], rho[i]) == pytest.approx(P_full[i], rel=1e-15)
+        assert C.background_subtracted_pressure_term(p[i], p0, rho[i]) \
+            == pytest.approx(P_mom[i], rel=1e-12, abs=1e-12 * abs(P_full[i]))
+        assert C.sound_speed(gamma, p[i], rho[i]) == pytest.approx(c[i], rel=1e-15)
+
+    visc_ref = R.artificial_viscosity(vdotx, r, c, rho, h=h, alpha=alpha, beta=beta, eta2=eta2)
+    cgrad_ref = R.corrected_gradient(L, grad)
+    pe = P_full[:, None] + P_full[None, :] + visc_ref
+    pij = P_mom[:, None] + P_mom[None, :] + visc_ref
+    sums = {k: np.zeros(n) for k in ("drho", "du")}
+    acc = np.zeros((n, dim))
+    pad = lambda a: list(a) + [0.0] * (3 - len(a))          # noqa: E731 (x, y, z, zero beyond)
+    gfac = K.sigma(kernel, dim) / h ** (dim + 1)
+    for i in range(n):
+        li = tuple(L[i][a, b] if max(a, b) < dim else 0.0 for a, b in li_order)
+        for j in range(n):
+            if j == i:
+                continue
+            d0, d1, d2 = pad(dx[i, j])
+            _, _, _, r2 = C.separation(x, j, *pad(x[i]), dim)
+            assert r2 == pytest.approx(r[i, j] ** 2, rel=1e-14)
+            gij = C.kernel_gradient(K.kernel_id(kernel), dim, gfac, 1.0 / h, r[i, j])
+            assert gij == pytest.approx(g[i, j], rel=1e-12, abs=1e-12 * np.abs(g).max())
+            visc = C.artificial_viscosity(vdotx[i, j], r[i, j] ** 2, h, eta2 * h * h, alpha, beta,
+                                          c[i], c[j], rho[i], rho[j])
+            assert visc == pytest.approx(visc_ref[i, j], rel=1e-12, abs=1e-300)
+            e = C.corrected_gradient(gij, d0, d1, d2, li, rec, j, 0, dim)
+            np.testing.assert_allclose(e[:dim], cgrad_ref[i, j], rtol=1e-12,
+                                       atol=1e-12 * np.abs(cgrad_ref[i, j]).max())
+            to_i, to_j = C.continuity(vdotg[i, j], m[i], m[j])
+            assert to_j == pytest.approx(m[i] * vdotg[j, i], rel=1e-12)
+            sums["drho"][i] += to_i
+            to_i, to_j = C.energy(pe[i, j], vdotg[i, j], m[i], m[j])
+            assert to_j == pytest.approx(0.5 * m[i] * pe[j, i] * vdotg[j, i], rel=1e-12)
+            sums["du"][i] += to_i
+            f = C.momentum(pij[i, j], gij, d0, d1, d2)[:dim]
+            fc = C.momentum_corrected(pij[i, j], *pad(grad[i, j]))[:dim]
+            np.testing.assert_allclose(f, fc, rtol=1e-12, atol=1e-300)
+            acc[i] -= m[j] * np.asarray(f)
+    np.testing.assert_allclose(sums["drho"], R.continuity(m, vdotg), rtol=1e-12,
+                               atol=1e-12 * np.abs(R.continuity(m, vdotg)).max())
+    np.testing.assert_allclose(sums["du"], R.energy(m, pe, vdotg), rtol=1e-12,
+                               atol=1e-12 * np.abs(R.energy(m, pe, vdotg)).max())
+    ref_acc = R.momentum(m, pij, grad)
+    np.testing.assert_allclose(acc, ref_acc, rtol=1e-12, atol=1e-12 * np.abs(ref_acc).max())

@@ -26,7 +26,7 @@ import pytest
 from sphbench import metrics as M
 from sphbench.analyses.boundary_noise import fronts
 from sphbench.errors import ConfigError, UnstableRunError
-from sphbench.kernels import KERNELS, sigma, support
+from sphbench.methods.sph.kernels import KERNELS, sigma, support
 from sphbench.methods import exact
 from sphbench.methods.sph import solver, wall_models as W
 from sphbench.methods.sph.integrate import drift, kick, predict
@@ -176,7 +176,7 @@ def _rest_run(dim, bg, steps=200):
     scene = box_scene(dim, "rigid", profile={"profile": "rest"}, length=0.01)
     st = dict(sph_settings(boundary="adami", background_pressure=bg))
     st["dt_used"] = dt = st["dt"]
-    sysm = solver._System(scene, st)
+    sysm = solver.ParticleSystem(scene, st)
     P = sysm.parts
     x, v, rho, u = P.x.copy(), P.v.copy(), P.rho.copy(), P.u.copy()
     drho, acc, du = sysm.evaluate(x, v, rho, u, 0.0)

@@ -19,9 +19,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from .. import dispersion, metrics  # noqa: E402
+from .. import metrics  # noqa: E402
 from ..claims import paper_claims  # noqa: E402
 from ..methods import exact  # noqa: E402
+from ..methods.sph.theory import dispersion  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 
 FULL, BG = "sph-full-pressure", "sph-background-subtracted"

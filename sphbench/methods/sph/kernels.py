@@ -1,6 +1,6 @@
 """Smoothing kernels W(r, h) = sigma_d / h^d * f(r / h), with numba scalar forms and numpy forms.
 
-Kernel ids (compile-time constants in the SPH kernels):
+Kernel ids (compile-time constants in the compiled pair sums):
   0 cubic_spline   (Monaghan 1992; support 2h)
   1 wendland_c2    (Wendland 1995; support 2h; the 1-D C2 function differs from 2-D/3-D)
   2 quintic_spline (Morris 1996; support 3h)
@@ -8,6 +8,7 @@ Kernel ids (compile-time constants in the SPH kernels):
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -33,6 +34,25 @@ def sigma(name, dim):
 
 def support(name):
     return SUPPORT[name]
+
+
+@dataclass(frozen=True)
+class Smoothing:
+    """The smoothing of one run, made once and handed around as one value: smoothing length
+    h [m], support kappa (W vanishes beyond kappa h), normalisation sigma_d and kernel id."""
+    h: float
+    kappa: float
+    sigma: float
+    kid: int
+
+    @classmethod
+    def of(cls, name, dim, h):
+        return cls(float(h), support(name), sigma(name, dim), kernel_id(name))
+
+    @property
+    def radius(self):
+        """The support radius kappa h [m]."""
+        return self.kappa * self.h
 
 
 # ---------------------------------------------------------------- numba scalar forms

@@ -30,10 +30,11 @@ import dataclasses
 import numpy as np
 
 from ...errors import ConfigError
-from ...kernels import W, dWdr, kernel_id, sigma, support
+from .kernels import W, Smoothing, dWdr, support
 from .particles import FLUID
-from .rates import pair_rates
-from .rhs import make_rhs
+from .pairs.pair_list import pair_rates
+from .pairs.pair_loop import make_pair_loop
+from .terms import Terms
 from .walls import make_ghosts
 
 MAX_STEP = 0.1   # largest shift of one iteration, in spacings
@@ -69,7 +70,7 @@ def shift_direction(x, kind, scene, settings, terms):
     dim = scene.dim
     kern, h, s = settings["kernel"], settings["h"], settings["spacing"]
     rt = _relax_terms(terms, scene)
-    rhs = make_rhs(dim, kernel_id(kern), False, False)
+    loop = make_pair_loop(Terms(dim=dim, kernel=kern))
     fixed = kind != FLUID
     n = x.shape[0]
     X = x
@@ -78,10 +79,10 @@ def shift_direction(x, kind, scene, settings, terms):
         X = np.concatenate([x, gx])
     total = X.shape[0]
     ones = np.ones(total)
-    _, acc, _, _ = pair_rates(rhs, np.ascontiguousarray(X), np.zeros_like(X), ones, 0.5 * ones,
-                              np.full(total, s**dim), n, h=h, kappa=support(kern),
-                              sig=sigma(kern, dim), p0=0.0, gamma=1.4, alpha=0.0, beta=0.0,
-                              eta2=0.01)
+    _, acc, _, _ = pair_rates(loop, np.ascontiguousarray(X), np.zeros_like(X), ones,
+                              0.5 * ones, np.full(total, s**dim), n,
+                              smoothing=Smoothing.of(kern, dim, h), p0=0.0, gamma=1.4,
+                              alpha=0.0, beta=0.0, eta2=0.01)
     acc[fixed] = 0.0
     return acc
 

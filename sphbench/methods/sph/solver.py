@@ -1,17 +1,9 @@
 """SPH method: `check(scene, settings)` before any work, `run(scene, settings, out_dir)`.
 
-Time integration, `sph.integrator`:
-- leapfrog (default): kick-drift-kick with one right-hand-side evaluation per step:
-    v, rho, u += dt/2 * F_n;  x += dt * v;  F_{n+1} = RHS(x, v + dt/2 a_n, ...);
-    v, rho, u += dt/2 * F_{n+1}.
-  The right-hand side at n+1 needs velocities and densities at n+1, which are predicted with
-  the old rates (the usual SPH leapfrog; Monaghan 2005, §7). For the acoustic oscillation
-  between velocity and density this is Heun's method: every mode grows by about
-  (omega dt)^4 / 8 per step, at any dt (tests/test_time_step_limits.py measures it).
-- verlet: velocity Verlet with density and energy as the positions of that oscillation:
-    v += dt/2 a_n;  x += dt v;  rho, u += dt * (drho, du)(x, v, rho + dt/2 drho_prev, ...);
-    a_{n+1} = acc(x, v, rho, u);  v += dt/2 a_{n+1}.
-  Two split passes per step (continuity + energy, then momentum); neutral for omega dt < 2.
+Time integration, `sph.integrator`: `_leapfrog_step` (kick-drift-kick, one evaluation per step,
+the rates at the end predicted from the old ones) or `_verlet_step` (density and energy
+advanced with the half-step velocity, then the momentum rates). Their updates and how each
+treats the acoustic oscillation: docs/sph-integrators.md.
 """
 from __future__ import annotations
 
@@ -22,12 +14,13 @@ import numpy as np
 import pandas as pd
 
 from ...errors import ConfigError, UnstableRunError
-from ...kernels import kernel_id, sigma, support
 from ...result import Result, RunWriter, Snapshot
-from .particles import FIXED, FLUID, build_particles, lattice_counts
 from .integrate import drift, kick, max_displacement, predict
-from .rates import PairList, pair_rates
-from .rhs import PARALLEL_MIN, make_rhs, sample_candidates, shepard_sample
+from .kernels import Smoothing, support
+from .pairs.pair_list import PairList, pair_rates
+from .pairs.pair_loop import PARALLEL_MIN, make_pair_loop
+from .particles import FIXED, FLUID, build_particles, lattice_counts
+from .shepard import sample_candidates, shepard_sample
 from .terms import select_terms
 from .walls import ghost_codes, make_ghosts, wall_positions
 from . import wall_models
@@ -103,20 +96,17 @@ class _NotFinite(Exception):
     """Positions went non-finite between two guard checks."""
 
 
-class _System:
-    """State and compiled kernels of one SPH run."""
+class ParticleSystem:
+    """One SPH run's particles, terms, smoothing, compiled pair loop and pair list, and the
+    evaluation of its rates."""
 
     def __init__(self, scene, settings):
         self.scene, self.settings = scene, settings
         self.terms = select_terms(scene, settings)
         self.parts = build_particles(scene, settings, self.terms)
-        self.h = settings["h"]
-        self.kid = kernel_id(settings["kernel"])
-        self.kappa = support(settings["kernel"])
-        self.sig = sigma(settings["kernel"], scene.dim)
-        self.radius = self.kappa * self.h
-        self.rhs = make_rhs(scene.dim, self.kid, self.terms.artificial_viscosity,
-                            self.terms.background_pressure, self.terms.gradient_correction)
+        self.smoothing = Smoothing.of(settings["kernel"], scene.dim, settings["h"])
+        self.radius = self.smoothing.radius
+        self.pair_loop = make_pair_loop(self.terms)
         self.skin = settings["skin"]
         self.plist, self.list_builds = None, 0
         self._candidates = {}
@@ -137,8 +127,9 @@ class _System:
         self.periodic_axes = [a for a in range(scene.dim) if scene.wall(a, "lower") == "periodic"]
         # Adami walls: the fixed particles' state is extrapolated from the fluid at every
         # evaluation (not integrated); lines and probes are sampled from the fluid only
-        self.adami = (wall_models.AdamiWalls(scene, self.parts, self.fixed, self.h, self.kappa,
-                                             self.sig, self.kid)
+        sm = self.smoothing
+        self.adami = (wall_models.AdamiWalls(scene, self.parts, self.fixed, sm.h, sm.kappa,
+                                             sm.sigma, sm.kid)
                       if self.terms.adami_walls else None)
         self.sample_m = np.where(self.fixed, 0.0, self.parts.m) if self.adami else self.parts.m
         if self.terms.repulsive_walls:
@@ -161,7 +152,7 @@ class _System:
             self._build_list(x, v, t, wpos)
         st = self.settings
         drho, acc, du, pairs = self.plist.rates(
-            x, v, rho, p, m, sig=self.sig, p0=self.p0, gamma=self.gamma, alpha=st["alpha"],
+            x, v, rho, p, m, p0=self.p0, gamma=self.gamma, alpha=st["alpha"],
             beta=st["beta"], eta2=st["eta2"], wpos=wpos, wvel=wvel, plen=self.plen,
             fixed=self.fixed, part=part)
         self.pairs += pairs
@@ -203,7 +194,7 @@ class _System:
                                    ghost_codes(x, gx, gsrc, self.scene, self.terms)])
         else:
             X, src, code = x, None, None
-        self.plist = PairList(self.rhs, self.h, self.kappa, self.skin).build(X, n, src, code)
+        self.plist = PairList(self.pair_loop, self.smoothing, self.skin).build(X, n, src, code)
         self.x_built = x.copy()
         self.walls_built = wpos
         self.list_builds += 1
@@ -244,8 +235,9 @@ class _System:
             self._candidates = {"key": key, "csr": sample_candidates(
                 points, X, self.radius * (1.0 + self.skin))}
         cstart, cand = self._candidates["csr"]
-        return shepard_sample(points, X, idx, cstart, cand, self.sample_m, rho, field, self.h,
-                              self.kappa, self.sig, self.kid)
+        sm = self.smoothing
+        return shepard_sample(points, X, idx, cstart, cand, self.sample_m, rho, field, sm.h,
+                              sm.kappa, sm.sigma, sm.kid)
 
 
 def _snapshot(sysm, t, x, v, rho, u):
@@ -284,7 +276,7 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
                 or sysm.terms.repulsive_walls else "")
              + (f", a density jump of {_density_ratio(scene):.3g} between [[media]] (the "
                 "light particles beside heavy ones form a stiff mode: the rest state grows "
-                "from a jump of about 10 up, whatever dt; sphbench.methods.sph.spectrum)"
+                "from a jump of about 10 up, whatever dt; sphbench.methods.sph.theory.spectrum)"
                 if scene.media else ""))
     for name, arr in (("position", x), ("velocity", v), ("density", rho), ("energy", u)):
         bad = ~np.isfinite(arr if arr.ndim == 1 else arr.sum(axis=1))
@@ -328,25 +320,24 @@ def warmup(scene, settings, n_particles=0):
     terms = select_terms(scene, settings)
     dim = scene.dim
     kern = settings["kernel"]
-    rhs = make_rhs(dim, kernel_id(kern), terms.artificial_viscosity, terms.background_pressure,
-                   terms.gradient_correction)
+    loop = make_pair_loop(terms)
     lo, L = np.asarray(scene.lower), np.asarray(scene.length)
     x = lo + L * np.random.default_rng(0).random((8, dim))
     v = np.zeros_like(x)
-    h = 0.1 * float(L.min())
-    gx, gv, gsrc = make_ghosts(x, v, scene, terms, support(kern) * h, 0.0)
+    sm = Smoothing.of(kern, dim, 0.1 * float(L.min()))
+    gx, gv, gsrc = make_ghosts(x, v, scene, terms, sm.radius, 0.0)
     X, V = np.concatenate([x, gx]), np.concatenate([v, gv])
     ones = np.ones(len(X))
     for par in (False, True) if n_particles >= PARALLEL_MIN else (False,):
-        pair_rates(rhs, X, V, ones, ones * scene.medium.p0, ones * 1e-3, len(x),
-                   h=h, kappa=support(kern), sig=sigma(kern, dim), p0=scene.medium.p0,
-                   gamma=scene.medium.gamma, alpha=settings["alpha"], beta=settings["beta"],
-                   eta2=settings["eta2"], parallel=par)
-    cstart, cand = sample_candidates(x[:1], X, support(kern) * h)
-    shepard_sample(x[:1].copy(), X, np.arange(len(X)), cstart, cand, ones, ones, ones, h,
-                   support(kern), 1.0, kernel_id(kern))
+        pair_rates(loop, X, V, ones, ones * scene.medium.p0, ones * 1e-3, len(x),
+                   smoothing=sm, p0=scene.medium.p0, gamma=scene.medium.gamma,
+                   alpha=settings["alpha"], beta=settings["beta"], eta2=settings["eta2"],
+                   parallel=par)
+    cstart, cand = sample_candidates(x[:1], X, sm.radius)
+    shepard_sample(x[:1].copy(), X, np.arange(len(X)), cstart, cand, ones, ones, ones, sm.h,
+                   sm.kappa, 1.0, sm.kid)
     if terms.repulsive_walls or terms.adami_walls:
-        wall_models.warmup(dim, kernel_id(kern))
+        wall_models.warmup(dim, sm.kid)
     z = np.zeros(len(x))
     kick(v, z, z.copy(), v.copy(), z.copy(), z.copy(), 0.0)
     predict(v, z, z, v, z, z, 0.0, v.copy(), z.copy(), z.copy())
@@ -367,13 +358,82 @@ def _schedule(scene, dt):
     return out
 
 
+class _StepBuffers:
+    """Arrays every step reuses: the predicted state, and zero rates for the partial kicks."""
+
+    def __init__(self, v, rho, u):
+        self.vp, self.rhop, self.up = np.empty_like(v), np.empty_like(rho), np.empty_like(u)
+        self.zero_acc, self.zero_n = np.zeros_like(v), np.zeros_like(rho)
+
+
+def _leapfrog_step(sysm, x, v, rho, u, rates, dt, t, movable, buf):
+    """Kick-drift-kick from t - dt to t, in place: kick with the rates F_n, drift, the rates at
+    t for the state predicted with F_n, kick. Returns F_{n+1}, or None where the positions went
+    non-finite (then the state is left after the drift)."""
+    drho, acc, du = rates
+    half = 0.5 * dt
+    kick(v, rho, u, acc, drho, du, half)
+    drift(x, v, dt, movable)
+    sysm.wrap_periodic(x)
+    sysm.impose_walls(x, v, t)
+    try:
+        predict(v, rho, u, acc, drho, du, half, buf.vp, buf.rhop, buf.up)
+        drho, acc, du = sysm.evaluate(x, buf.vp, buf.rhop, buf.up, t)
+    except _NotFinite:    # between guard checks: diagnose now, not in the cell sort
+        return None
+    kick(v, rho, u, acc, drho, du, half)
+    sysm.impose_walls(x, v, t)
+    return drho, acc, du
+
+
+def _verlet_step(sysm, x, v, rho, u, rates, dt, t, movable, buf):
+    """Velocity Verlet from t - dt to t, in place, with density and energy as the positions of
+    the acoustic oscillation: kick v only, drift, rho and u updated with the half-step
+    velocity (continuity and energy pass), the momentum pass at the new state, kick v. Returns
+    the rates, or None where the positions went non-finite."""
+    drho, acc, du = rates
+    half = 0.5 * dt
+    kick(v, rho, u, acc, buf.zero_n, buf.zero_n, half)
+    drift(x, v, dt, movable)
+    sysm.wrap_periodic(x)
+    sysm.impose_walls(x, v, t)
+    try:
+        predict(v, rho, u, buf.zero_acc, drho, du, half, buf.vp, buf.rhop, buf.up)
+        drho, _, du = sysm.evaluate(x, v, buf.rhop, buf.up, t, part=1)
+        kick(v, rho, u, buf.zero_acc, drho, du, dt)
+        _, acc, _ = sysm.evaluate(x, v, rho, u, t, part=2)
+    except _NotFinite:
+        return None
+    kick(v, rho, u, acc, buf.zero_n, buf.zero_n, half)
+    sysm.impose_walls(x, v, t)
+    return drho, acc, du
+
+
+STEPS = {"leapfrog": _leapfrog_step, "verlet": _verlet_step}
+
+
+def _kinetic_energy_limit(sysm, rho, u, ke0):
+    """The guard's bound: 100 times the energy the scene puts in (initial kinetic + acoustic
+    potential energy, piston motion); a linear run never holds more than a few times it."""
+    scene, P, med = sysm.scene, sysm.parts, sysm.scene.medium
+    p_gauge0 = sysm.pressure(rho, u) - med.p0
+    # rho0 c^2 = gamma p0 is the same in every [[media]] box (shared gamma and p0)
+    potential = np.sum(P.m / rho * p_gauge0**2) / (2 * med.rho0 * med.c**2)
+    ke_scale = max(ke0 + potential,
+                   0.5 * P.m.sum() * max([abs(p.v0) for p in scene.pistons] + [0.0]) ** 2,
+                   # a scene at rest puts in nothing: allow round-off motion (speeds of 1e-8
+                   # of the sound speed), not the first rounding error
+                   1e-16 * float(np.sum(P.m * u)))
+    return 100.0 * ke_scale
+
+
 def run(scene, settings, out_dir=None, progress=False):
     check(scene, settings)
     settings = dict(settings)
     dt = settings["dt"] if settings["dt"] is not None else 0.5 * min(
         stability_limit(scene, settings), wall_models.repulsive_dt_limit(scene, settings)[0])
     settings["dt_used"] = dt
-    sysm = _System(scene, settings)
+    sysm = ParticleSystem(scene, settings)
     compile_time = warmup(scene, settings, sysm.parts.n)
     writer = RunWriter(out_dir)
     t_wall = time.perf_counter()
@@ -381,7 +441,7 @@ def run(scene, settings, out_dir=None, progress=False):
     x, v, rho, u = P.x.copy(), P.v.copy(), P.rho.copy(), P.u.copy()
     t = 0.0
     sysm.impose_walls(x, v, t)
-    drho, acc, du = sysm.evaluate(x, v, rho, u, t)
+    rates = sysm.evaluate(x, v, rho, u, t)
 
     result = Result(method="sph", scene=scene.name, settings=settings,
                     meta={"terms": list(sysm.terms.names()), "particles": int(P.n),
@@ -400,18 +460,7 @@ def run(scene, settings, out_dir=None, progress=False):
     if 0.0 in scene.snapshots:
         snap = _snapshot(sysm, 0.0, x, v, rho, u)
         result.snapshots.append(snap), writer.snapshot(snap)
-    # the energy the scene puts in: initial kinetic + acoustic potential energy, piston motion
-    med = scene.medium
-    p_gauge0 = sysm.pressure(rho, u) - med.p0
-    # rho0 c^2 = gamma p0 is the same in every [[media]] box (shared gamma and p0)
-    potential = np.sum(P.m / rho * p_gauge0**2) / (2 * med.rho0 * med.c**2)
-    ke_scale = max(diag_rows[0]["kinetic_energy"] + potential,
-                   0.5 * P.m.sum() * max([abs(p.v0) for p in scene.pistons] + [0.0]) ** 2,
-                   # a scene at rest puts in nothing: allow round-off motion (speeds of 1e-8
-                   # of the sound speed), not the first rounding error
-                   1e-16 * float(np.sum(P.m * u)))
-    # a linear run never holds more than a few times the energy put in; 100x is a blow-up
-    ke_limit = 100.0 * ke_scale
+    ke_limit = _kinetic_energy_limit(sysm, rho, u, diag_rows[0]["kinetic_energy"])
     interval = settings["guard_interval"]
     steps = 0
     schedule = _schedule(scene, dt)
@@ -421,42 +470,16 @@ def run(scene, settings, out_dir=None, progress=False):
         from tqdm import tqdm
         bar = tqdm(total=total, desc=f"sph {scene.name}", unit="step", leave=False)
     movable = ~sysm.fixed
-    vp, rhop, up = np.empty_like(v), np.empty_like(rho), np.empty_like(u)
-    verlet = settings["integrator"] == "verlet"
-    zero_acc, zero_n = np.zeros_like(v), np.zeros_like(rho)
+    buf = _StepBuffers(v, rho, u)
+    step = STEPS[settings["integrator"]]
     for stop, k, h_dt in schedule:
         for _ in range(k):
-            half = 0.5 * h_dt
-            if verlet:        # velocity only: rho and u move with the half-step velocity below
-                kick(v, rho, u, acc, zero_n, zero_n, half)
-            else:
-                kick(v, rho, u, acc, drho, du, half)
-            drift(x, v, h_dt, movable)
-            sysm.wrap_periodic(x)
             t += h_dt
-            sysm.impose_walls(x, v, t)
-            try:
-                if verlet:
-                    # density and energy are the positions of the acoustic oscillation: updated
-                    # with the half-step velocity, then the momentum rates at the new state
-                    predict(v, rho, u, zero_acc, drho, du, half, vp, rhop, up)
-                    drho, _, du = sysm.evaluate(x, v, rhop, up, t, part=1)
-                    kick(v, rho, u, zero_acc, drho, du, h_dt)
-                    _, acc, _ = sysm.evaluate(x, v, rho, u, t, part=2)
-                else:
-                    predict(v, rho, u, acc, drho, du, half, vp, rhop, up)
-                    drho, acc, du = sysm.evaluate(x, vp, rhop, up, t)
-                broken = False
-            except _NotFinite:    # between guard checks: diagnose now, not in the cell sort
-                broken = True
-            if not broken:
-                if verlet:
-                    kick(v, rho, u, acc, zero_n, zero_n, half)
-                else:
-                    kick(v, rho, u, acc, drho, du, half)
-                sysm.impose_walls(x, v, t)
+            new_rates = step(sysm, x, v, rho, u, rates, h_dt, t, movable, buf)
+            broken = new_rates is None
             steps += 1
             if not broken:
+                rates = new_rates
                 record_probes(t)
             if broken or steps % interval == 0 or steps == total:
                 diag_rows.append(_diagnostics(sysm, t, x, v, rho, u))

@@ -1,23 +1,25 @@
 """Which physics terms a scene and its settings call for.
 
-The SPH right-hand side and the boundary work are compiled from this selection: a term that is
-off is absent from the compiled code (numba freezes closure values as compile-time constants),
-so it costs nothing at run time.
+The SPH right-hand side (`pairs/pair_loop.py`, one function per term) and the boundary work
+are compiled from this selection: a term that is off is absent from the compiled code (numba
+freezes closure values as compile-time constants), so it costs nothing at run time.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ...kernels import kernel_id
+from .kernels import kernel_id
+
+
+# always on: d rho / dt from the velocity divergence, the symmetrized pressure gradient, d u / dt
+# from p / rho^2 and the divergence
+ALWAYS = ("continuity", "momentum", "energy")
 
 
 @dataclass(frozen=True)
 class Terms:
     dim: int
     kernel: str
-    continuity: bool = True             # d rho / dt from the velocity divergence
-    momentum: bool = True               # symmetrized pressure gradient
-    energy: bool = True                 # d u / dt from p / rho^2 and the divergence
     artificial_viscosity: bool = False  # Monaghan Pi_ij (alpha or beta > 0)
     background_pressure: bool = False   # p - p0 in the momentum equation
     mirror_walls: bool = False          # mirror particles made each step
@@ -36,10 +38,10 @@ class Terms:
 
     def names(self):
         """The active terms, in a fixed order (what the test and the metadata show)."""
-        flags = ("continuity", "momentum", "energy", "artificial_viscosity",
-                 "background_pressure", "gradient_correction", "mirror_walls", "fixed_layers",
-                 "repulsive_walls", "adami_walls", "periodic", "moving_wall")
-        return tuple(f for f in flags if getattr(self, f))
+        flags = ("artificial_viscosity", "background_pressure", "gradient_correction",
+                 "mirror_walls", "fixed_layers", "repulsive_walls", "adami_walls", "periodic",
+                 "moving_wall")
+        return ALWAYS + tuple(f for f in flags if getattr(self, f))
 
 
 def select_terms(scene, settings):

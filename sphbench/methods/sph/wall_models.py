@@ -55,8 +55,8 @@ import math
 import numba as nb
 import numpy as np
 
-from ...kernels import f_numpy, shape_f
-from .neighbours import cell_sort
+from .kernels import f_numpy, shape_f
+from .pairs.cells import cell_sort
 from .walls import wall_positions
 
 P1, P2 = 12.0, 4.0        # Monaghan's exponents
@@ -196,7 +196,7 @@ def _wall_sums(xs, vs, rhos, ps, fluid, wall, cc, cell_start, ncell, h, radius, 
 def wall_sums(x, v, rho, p, wall, h, kappa, sig, kid):
     """(sum W, sum p W, sum rho r W, sum v W) over the fluid (~wall) neighbours of each wall
     particle, in input order (zero rows for fluid particles), through cell lists."""
-    from .rhs import CELL_DIV
+    from .pairs.cells import CELL_DIV
     x = np.ascontiguousarray(x, dtype=float)
     radius = kappa * h
     order, cell_start, ncell = cell_sort(x, radius / CELL_DIV, parallel=False)

@@ -1,10 +1,121 @@
-"""Cell-linked lists by counting sort, and a brute-force reference to test them against."""
+"""Cell-linked lists by counting sort, the one traversal of a cell's stencil, and a
+brute-force reference to test them against.
+
+Every neighbour search (the pair-list build, `count_neighbours`, the Adami wall sums) visits
+the same stencil: cells of size radius / CELL_DIV, +-reach cells per existing axis, row by row
+(a row: consecutive cells along x, whose particles are contiguous in cell order).
+`stencil_row(k, ...)` gives the particle range of row k, in the order z, then y; the forward
+half (the own row from i + 1, then the rows above) lists each pair once.
+"""
 from __future__ import annotations
 
 import functools
 
 import numba as nb
 import numpy as np
+
+
+CELL_DIV = 2          # cells of support / CELL_DIV: a (2 CELL_DIV + 1)^d stencil holds fewer
+                      # candidates than 3^d cells of the full support (216 vs 373 in 3-D)
+
+
+@nb.njit(cache=True, inline="always")
+def stencil_size(reach, dim, forward):
+    """Rows in the stencil of +-reach cells: all (2 reach + 1)^(dim - 1), or the forward half
+    (reach + 1 rows of the own layer, from the own row up, then all rows of the reach layers
+    above)."""
+    ry = reach if dim >= 2 else 0
+    rz = reach if dim >= 3 else 0
+    if forward:
+        return ry + 1 + rz * (2 * ry + 1)
+    return (2 * rz + 1) * (2 * ry + 1)
+
+
+@nb.njit(cache=True, inline="always")
+def stencil_row(k, i, cx, cy, cz, ncell, cell_start, reach, dim, forward):
+    """Particles [j0, j1) of row k of the stencil of cell (cx, cy, cz) (empty where the row
+    lies outside the grid). Rows go by z, then y, both ascending; in the forward half row 0 is
+    the own row, from particle i + 1 (the later particles of the cell and those to its right)."""
+    ry = reach if dim >= 2 else 0
+    rz = reach if dim >= 3 else 0
+    wy = 2 * ry + 1
+    if forward:
+        if k <= ry:
+            dz, dy = 0, k
+        else:
+            dz, dy = 1 + (k - ry - 1) // wy, (k - ry - 1) % wy - ry
+    else:
+        dz, dy = k // wy - rz, k % wy - ry
+    nx, ny, nz = ncell[0], ncell[1], ncell[2]
+    z, y = cz + dz, cy + dy
+    if z < 0 or z >= nz or y < 0 or y >= ny:
+        return 0, 0
+    row = nx * (y + ny * z)
+    j1 = cell_start[row + min(cx + reach, nx - 1) + 1]
+    if forward and k == 0:
+        return i + 1, j1
+    return cell_start[row + max(cx - reach, 0)], j1
+
+
+@nb.njit(cache=True, inline="always")
+def distance2(xs, j, xi0, xi1, xi2, dim):
+    """|x_i - x_j|^2 (x_i given by its coordinates), summed x, then y, then z."""
+    d0 = xi0 - xs[j, 0]
+    r2 = d0 * d0
+    if dim >= 2:
+        d1 = xi1 - xs[j, 1]
+        r2 += d1 * d1
+    if dim >= 3:
+        d2 = xi2 - xs[j, 2]
+        r2 += d2 * d2
+    return r2
+
+
+def pair_scan(dim, par, fill):
+    """The pair-list build, serial or threaded: `fill` False sizes each particle's list, True
+    writes it into the offsets made from those sizes (one scan, compiled both ways)."""
+    return _make_scan(int(dim), bool(par), bool(fill))
+
+
+@functools.lru_cache(maxsize=None)
+def _make_scan(dim, par, fill):
+    DIM, PAR, FILL = dim, par, fill
+    D = CELL_DIV
+
+    @nb.njit(parallel=PAR, cache=True)
+    def scan(xs, active, cell_start, ncell, r2max, start, out):
+        """Candidates of the forward half stencil (later particles of the own row, then whole
+        rows above) within sqrt(r2max), with at least one active end (ghosts pair only with
+        active particles): their number into out[i] (count), or the candidates themselves
+        into out[start[i]:start[i + 1]] (fill)."""
+        # numba's cache tells closures apart by the values their body reads: without these
+        # lines the variants would share one cache entry (the first compiled)
+        parallel_variant = PAR  # noqa: F841
+        filling = FILL  # noqa: F841
+        nx, ny, nz = ncell[0], ncell[1], ncell[2]
+        for c in nb.prange(nx * ny * nz):
+            cx, cy, cz = c % nx, (c // nx) % ny, c // (nx * ny)
+            for i in range(cell_start[c], cell_start[c + 1]):
+                act_i = active[i]
+                xi0 = xs[i, 0]
+                xi1 = xs[i, 1] if DIM >= 2 else 0.0
+                xi2 = xs[i, 2] if DIM >= 3 else 0.0
+                q = start[i] if FILL else 0
+                for k in range(stencil_size(D, DIM, True)):
+                    j0, j1 = stencil_row(k, i, cx, cy, cz, ncell, cell_start, D, DIM, True)
+                    for j in range(j0, j1):
+                        keep = (distance2(xs, j, xi0, xi1, xi2, DIM) < r2max) \
+                            & (act_i | active[j])
+                        if FILL:
+                            if keep:
+                                out[q] = j
+                                q += 1
+                        else:
+                            q += keep
+                if not FILL:
+                    out[i] = q
+
+    return scan
 
 
 @nb.njit(cache=True)
@@ -14,30 +125,19 @@ def count_neighbours(xs, cc_sorted, cell_start, ncell, radius, reach):
     n, dim = xs.shape
     out = np.zeros(n, dtype=np.int64)
     r2max = radius * radius
-    ry = reach if dim >= 2 else 0
-    rz = reach if dim >= 3 else 0
     for i in range(n):
         cx, cy, cz = cc_sorted[i, 0], cc_sorted[i, 1], cc_sorted[i, 2]
-        for dz in range(-rz, rz + 1):
-            z = cz + dz
-            if z < 0 or z >= ncell[2]:
-                continue
-            for dy in range(-ry, ry + 1):
-                y = cy + dy
-                if y < 0 or y >= ncell[1]:
+        for k in range(stencil_size(reach, dim, False)):
+            j0, j1 = stencil_row(k, i, cx, cy, cz, ncell, cell_start, reach, dim, False)
+            for j in range(j0, j1):
+                if j == i:
                     continue
-                row = ncell[0] * (y + ncell[1] * z)
-                j0 = cell_start[row + max(cx - reach, 0)]
-                j1 = cell_start[row + min(cx + reach, ncell[0] - 1) + 1]
-                for j in range(j0, j1):
-                    if j == i:
-                        continue
-                    r2 = 0.0
-                    for d in range(dim):
-                        t = xs[i, d] - xs[j, d]
-                        r2 += t * t
-                    if r2 < r2max:
-                        out[i] += 1
+                r2 = 0.0
+                for d in range(dim):
+                    t = xs[i, d] - xs[j, d]
+                    r2 += t * t
+                if r2 < r2max:
+                    out[i] += 1
     return out
 
 
@@ -60,7 +160,7 @@ def _cell_ids(par):
 
     @nb.njit(parallel=PAR, cache=True)
     def cell_ids(x, origin, inv_cell, ncell):
-        parallel_variant = PAR  # noqa: F841  (numba's cache key, see rhs._make_rhs)
+        parallel_variant = PAR  # noqa: F841  (numba's cache key, see pair_loop._make_scan)
         n, dim = x.shape
         lin = np.empty(n, dtype=np.int64)
         for i in nb.prange(n):
@@ -106,14 +206,18 @@ def cell_sort(x, cell_size, parallel=True):
     return order, cell_start, ncell
 
 
+def cell_coords(cell_start, ncell):
+    """(cx, cy, cz) of the cell of every particle in cell order, (n, 3)."""
+    lin = np.repeat(np.arange(int(ncell.prod())), np.diff(cell_start))
+    return np.stack([lin % ncell[0], (lin // ncell[0]) % ncell[1],
+                     lin // (ncell[0] * ncell[1])], axis=1)
+
+
 def neighbour_counts(x, radius):
     """Neighbour count per particle (original order) through the solver's cell lists
     (`cell_sort` with cells of radius / CELL_DIV and its stencil)."""
-    from .rhs import CELL_DIV
     order, cell_start, ncell = cell_sort(x, radius / CELL_DIV, parallel=False)
-    lin = np.repeat(np.arange(int(ncell.prod())), np.diff(cell_start))   # cell of each sorted
-    cc = np.stack([lin % ncell[0], (lin // ncell[0]) % ncell[1],
-                   lin // (ncell[0] * ncell[1])], axis=1)
+    cc = cell_coords(cell_start, ncell)
     counts_sorted = count_neighbours(np.ascontiguousarray(x[order]), cc, cell_start, ncell,
                                      radius, CELL_DIV)
     out = np.empty_like(counts_sorted)

@@ -1,31 +1,14 @@
-"""The compiled SPH right-hand side, built per (dimension, kernel, active terms).
+"""The compiled SPH right-hand side: one fused loop over a pair list, built per (dimension,
+kernel, active terms).
 
-Standard symmetrized forms (Monaghan 2005; Liu & Liu 2003), summed over neighbours j of i:
-  d rho_i/dt = sum_j m_j (v_i - v_j) . grad_i W_ij
-  d v_i/dt   = -sum_j m_j (P_i + P_j + Pi_ij) grad_i W_ij,   P = p / rho^2, or (p - p0) / rho^2
-                                                               with background subtraction
-  d u_i/dt   = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) (v_i - v_j) . grad_i W_ij
-  Pi_ij = (-alpha cbar_ij mu_ij + beta mu_ij^2) / rhobar_ij  if v_ij . x_ij < 0 else 0,
-  mu_ij = h v_ij . x_ij / (|x_ij|^2 + eta^2 h^2)            (Monaghan artificial viscosity)
-The energy equation always uses the full pressure: it is thermodynamics (du = -p dV), while the
-momentum equation only needs the pressure gradient, to which a constant p0 adds nothing in the
-continuum.
+Each physics term is one small function in the "physics terms" section below, inlined into the
+loop (numba `inline="always"`), and each is called under its compile-time flag, so a
+switched-off term leaves no trace in the compiled code. The equations, with the kernel-gradient
+correction, and the scheme that keeps the threaded sums free of conflicts: docs/sph-equations.md.
+Their numpy reference, term by term: `reference.py`.
 
-Kernel-gradient correction (corrected SPH, Bonet & Lok 1999): with it on, every grad_i W_ij
-above becomes (L_i + L_j) / 2 grad_i W_ij, where L_i = M_i^-1 and M_i = sum_j V_j (x_j - x_i)
-(x) grad_i W_ij (V = m / rho), so that sum_j V_j (x_j - x_i) (x) L_i grad_i W_ij = I: the
-gradient of a linear field is exact at particle i, on any arrangement and where the support is
-cut by a wall. The averaged gradient stays antisymmetric in i and j, so mass, momentum and
-energy stay conserved to round-off.
-
-Neighbours come from a pair list (`build_list`): particles in cell order (x fastest), and for
-each particle i the candidates of the forward half of its cell stencil (later particles of its
-own row, then whole rows above) within the list radius, with at least one active end. Each pair
-is evaluated once, from i, and added to both ends (grad_j W_ji = -grad_i W_ij; the other
-factors are symmetric). The list radius may exceed the support by a skin, so that one list
-serves many steps (`rates.PairList`); pairs beyond the support are skipped. Conflicting writes
-are avoided by slabs along the slowest axis, run even ones then odd ones, with no atomics and
-no per-thread copies; the order of every sum is fixed by the list, not by the thread count.
+The term functions live in this file on purpose: numba's cache notices edits of the file that
+defines a compiled function only, not of the files its inlined helpers come from.
 """
 from __future__ import annotations
 
@@ -35,29 +18,140 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ...kernels import shape_df, shape_f
+from ..kernels import shape_df
+from ..walls import MIRROR_HI, MIRROR_LO, SHIFT_DOWN, SHIFT_UP
+from .cells import CELL_DIV
 
 
 PARALLEL_MIN = 4096   # below this many particles, threads cost more than they save
 MAX_SLABS = 256       # parallel work items per evaluation: enough to balance the threads
-CELL_DIV = 2          # cells of support / CELL_DIV: a (2 CELL_DIV + 1)^d stencil holds fewer
-                      # candidates than 3^d cells of the full support (216 vs 373 in 3-D)
 
 
+# ---------------------------------------------------------------- physics terms
+# Per particle (made once per evaluation, before the pair loop, into the packed record):
+
+@nb.njit(cache=True, inline="always")
+def pressure_term(p, rho):
+    """P = p / rho^2: the energy equation's, and the momentum equation's with the full
+    pressure."""
+    return p / rho**2
+
+
+@nb.njit(cache=True, inline="always")
+def background_subtracted_pressure_term(p, p0, rho):
+    """Background-pressure subtraction: P = (p - p0) / rho^2 in the momentum equation only (a
+    constant p0 adds nothing to a pressure gradient in the continuum)."""
+    return (p - p0) / rho**2
+
+
+@nb.njit(cache=True, inline="always")
+def sound_speed(gamma, p, rho):
+    """c = sqrt(gamma p / rho), for the artificial viscosity."""
+    return np.sqrt(gamma * p / rho)
+
+
+# Per pair (i, j), x_ij = x_i - x_j = (d0, d1, d2), v_ij = v_i - v_j:
+
+@nb.njit(cache=True, inline="always")
+def separation(xs, j, xi0, xi1, xi2, dim):
+    """x_ij per axis (zero beyond dim) and |x_ij|^2 (the same sum as cells.distance2)."""
+    d0 = xi0 - xs[j, 0]
+    r2 = d0 * d0
+    d1 = 0.0
+    d2 = 0.0
+    if dim >= 2:
+        d1 = xi1 - xs[j, 1]
+        r2 += d1 * d1
+    if dim >= 3:
+        d2 = xi2 - xs[j, 2]
+        r2 += d2 * d2
+    return d0, d1, d2, r2
+
+
+@nb.njit(cache=True, inline="always")
+def kernel_gradient(kid, dim, gfac, inv_h, r):
+    """g_ij with grad_i W_ij = g_ij x_ij = -grad_j W_ji (gfac = sigma / h^(dim + 1))."""
+    return gfac * shape_df(kid, r * inv_h, dim) / r
+
+
+@nb.njit(cache=True, inline="always")
+def corrected_gradient(g, d0, d1, d2, li, rec, j, lc, dim):
+    """Gradient correction: (L_i + L_j) / 2 grad_i W_ij, with li the 6 entries (00 01 11 02 12
+    22) of L_i and L_j read from the record row j at column lc (symmetric storage, n_moments
+    entries: (00), (00 01 11), (00 01 02 11 12 22))."""
+    gx0 = g * d0
+    gx1 = g * d1
+    gx2 = g * d2
+    l00 = 0.5 * (li[0] + rec[j, lc])
+    e0 = l00 * gx0
+    e1 = 0.0
+    e2 = 0.0
+    if dim >= 2:
+        l01 = 0.5 * (li[1] + rec[j, lc + 1])
+        l11 = 0.5 * (li[2] + rec[j, lc + (2 if dim == 2 else 3)])
+        e0 += l01 * gx1
+        e1 = l01 * gx0 + l11 * gx1
+    if dim >= 3:
+        l02 = 0.5 * (li[3] + rec[j, lc + 2])
+        l12 = 0.5 * (li[4] + rec[j, lc + 4])
+        l22 = 0.5 * (li[5] + rec[j, lc + 5])
+        e0 += l02 * gx2
+        e1 += l12 * gx2
+        e2 = l02 * gx0 + l12 * gx1 + l22 * gx2
+    return e0, e1, e2
+
+
+@nb.njit(cache=True, inline="always")
+def artificial_viscosity(vdotx, r2, h, h2eta, alpha, beta, csi, csj, rhoi, rhoj):
+    """Monaghan's Pi_ij = (-alpha cbar mu + beta mu^2) / rhobar, mu = h v_ij . x_ij / (r^2 +
+    eta^2 h^2) for approaching pairs; mu = 0 for receding ones makes Pi_ij exactly 0 without
+    a (badly predicted) branch."""
+    mu = h * min(vdotx, 0.0) / (r2 + h2eta)
+    return (-alpha * 0.5 * (csi + csj) * mu + beta * mu * mu) / (0.5 * (rhoi + rhoj))
+
+
+@nb.njit(cache=True, inline="always")
+def continuity(vdotg, mi, mj):
+    """d rho / dt: m_j v_ij . grad_i W_ij to i, m_i times the same to j (v_ji . grad_j W_ji
+    is the same number)."""
+    return mj * vdotg, mi * vdotg
+
+
+@nb.njit(cache=True, inline="always")
+def energy(pe, vdotg, mi, mj):
+    """d u / dt: 1/2 m_j (P_i + P_j + Pi_ij) v_ij . grad_i W_ij to i, with m_i to j (full
+    pressure: du = -p dV)."""
+    w = 0.5 * pe * vdotg
+    return mj * w, mi * w
+
+
+@nb.njit(cache=True, inline="always")
+def momentum(pij, g, d0, d1, d2):
+    """The pressure-gradient force per unit mass product (P_i + P_j + Pi_ij) grad_i W_ij,
+    per axis: i gets -m_j times it, j gets +m_i times it."""
+    f = pij * g
+    return f * d0, f * d1, f * d2
+
+
+@nb.njit(cache=True, inline="always")
+def momentum_corrected(pij, e0, e1, e2):
+    """`momentum` with the corrected gradient (e0, e1, e2)."""
+    return pij * e0, pij * e1, pij * e2
+
+
+# ---------------------------------------------------------------- one configuration
 @dataclass
-class Variant:
-    """The compiled kernels of one configuration, serial or threaded."""
+class PairLoopVariant:
+    """The compiled pair sums of one configuration, serial or threaded."""
     par: bool
-    count: object        # pair-list sizes per particle
-    fill: object         # pair-list entries
     rates: object        # the right-hand side over a pair list
     moments: object      # M_i of the gradient correction (None without it)
     continuity: object = None   # drho and du only (the split passes of the Verlet step)
     momentum: object = None     # acc only
-    family: object = None   # the PairKernels it belongs to
+    family: object = None   # the PairLoop it belongs to
 
 
-class PairKernels:
+class PairLoop:
     """Both variants of one configuration; `pick(total)` chooses by particle count."""
 
     def __init__(self, dim, kid, av, bg, cg):
@@ -70,18 +164,18 @@ class PairKernels:
         return self.parallel if total >= PARALLEL_MIN else self.serial
 
 
-def make_rhs(dim, kid, av, bg, cg=False):
-    """The kernels for one configuration (dimension, kernel id, artificial viscosity,
-    background subtraction, gradient correction)."""
-    return PairKernels(int(dim), int(kid), bool(av), bool(bg), bool(cg))
+def make_pair_loop(terms):
+    """The compiled pair sums for the terms a run uses (`terms.Terms`: dimension, kernel,
+    artificial viscosity, background subtraction, gradient correction)."""
+    return PairLoop(int(terms.dim), int(terms.kernel_id), bool(terms.artificial_viscosity),
+                    bool(terms.background_pressure), bool(terms.gradient_correction))
 
 
 def _variant(dim, kid, av, bg, cg, par):
-    count, fill = _make_build(dim, par)
     moments = _make_moments(dim, kid, par) if cg else None
-    return Variant(par, count, fill, _make_rates(dim, kid, av, bg, cg, par), moments,
-                   _make_rates(dim, kid, av, bg, cg, par, 1),
-                   _make_rates(dim, kid, av, bg, cg, par, 2))
+    return PairLoopVariant(par, _make_rates(dim, kid, av, bg, cg, par), moments,
+                           _make_rates(dim, kid, av, bg, cg, par, 1),
+                           _make_rates(dim, kid, av, bg, cg, par, 2))
 
 
 def n_moments(dim):
@@ -108,78 +202,69 @@ def record_columns(dim, av, bg, cg=False):
     return pm, pe, m, cs, rho, lc, nxt
 
 
-@nb.njit(cache=True, inline="always")
-def _dist2(xs, j, xi0, xi1, xi2, dim):
-    d0 = xi0 - xs[j, 0]
-    r2 = d0 * d0
-    if dim >= 2:
-        d1 = xi1 - xs[j, 1]
-        r2 += d1 * d1
-    if dim >= 3:
-        d2 = xi2 - xs[j, 2]
-        r2 += d2 * d2
-    return r2
-
-
-def _make_build(dim, par):
-    """Pair-list construction: `count` sizes each particle's forward half-stencil list, `fill`
-    writes it into the offsets made from those sizes (one scan, compiled both ways)."""
-    return _make_scan(dim, par, False), _make_scan(dim, par, True)
-
-
+# ---------------------------------------------------------------- record in, rates out
 @functools.lru_cache(maxsize=None)
-def _make_scan(dim, par, fill):
-    DIM, PAR, FILL = int(dim), bool(par), bool(fill)
-    D = CELL_DIV
-    YR = D if DIM >= 2 else 0   # neighbour-cell offsets only along existing axes
-    ZR = D if DIM >= 3 else 0
+def record_io(par):
+    """Gather and scatter, threaded or not: on small sets a parallel launch costs more than the
+    loop, and far more while other processes hold the cores."""
+    PAR = bool(par)
 
     @nb.njit(parallel=PAR, cache=True)
-    def scan(xs, active, cell_start, ncell, r2max, start, out):
-        """Candidates of the forward half stencil (later particles of the own row, then whole
-        rows above) within sqrt(r2max), with at least one active end (ghosts pair only with
-        active particles): their number into out[i] (count), or the candidates themselves
-        into out[start[i]:start[i + 1]] (fill)."""
-        # numba's cache tells closures apart by the values their body reads: without these
-        # lines the variants would share one cache entry (the first compiled)
+    def gather(src, code, x, v, rho, p, m, wpos, wvel, plen, p0, gamma, cols, xs, rec, vol):
+        """Inputs in list order: positions and velocities (ghosts transformed from their
+        sources by their per-axis codes, walls.py), and the packed per-particle record with
+        the terms made outside the pair loop (P, the background-subtracted P, sound speed,
+        volume)."""
+        parallel_variant = PAR  # noqa: F841  (numba's cache key, see cells._make_scan)
+        pm, pe, mc, cs, rh, lc, width = cols
+        total, dim = xs.shape
+        for k in nb.prange(total):
+            i = src[k]
+            for d in range(dim):
+                xd, vd, c = x[i, d], v[i, d], code[k, d]
+                if c == MIRROR_LO:
+                    xd, vd = 2.0 * wpos[d, 0] - xd, 2.0 * wvel[d, 0] - vd
+                elif c == MIRROR_HI:
+                    xd, vd = 2.0 * wpos[d, 1] - xd, 2.0 * wvel[d, 1] - vd
+                elif c == SHIFT_UP:
+                    xd += plen[d]
+                elif c == SHIFT_DOWN:
+                    xd -= plen[d]
+                xs[k, d] = xd
+                rec[k, d] = vd
+            r, pi = rho[i], p[i]
+            rec[k, pe] = pressure_term(pi, r)
+            if pm != pe:
+                rec[k, pm] = background_subtracted_pressure_term(pi, p0, r)
+            rec[k, mc] = m[i]
+            if cs >= 0:
+                rec[k, cs] = sound_speed(gamma, pi, r)
+                rec[k, rh] = r
+            if lc >= 0:
+                vol[k] = m[i] / r
+
+    @nb.njit(parallel=PAR, cache=True)
+    def scatter(order, n_active, out):
+        """Rates (columns drho, du, acc) back to the input order, real particles only."""
         parallel_variant = PAR  # noqa: F841
-        filling = FILL  # noqa: F841
-        nx, ny, nz = ncell[0], ncell[1], ncell[2]
-        for c in nb.prange(nx * ny * nz):
-            cx, cy, cz = c % nx, (c // nx) % ny, c // (nx * ny)
-            xhi, xlo = min(cx + D, nx - 1) + 1, max(cx - D, 0)
-            for i in range(cell_start[c], cell_start[c + 1]):
-                act_i = active[i]
-                xi0 = xs[i, 0]
-                xi1 = xs[i, 1] if DIM >= 2 else 0.0
-                xi2 = xs[i, 2] if DIM >= 3 else 0.0
-                q = start[i] if FILL else 0
-                for dz in range(0, ZR + 1):
-                    z = cz + dz
-                    if z >= nz:
-                        break
-                    for dy in range(-YR if dz > 0 else 0, YR + 1):
-                        y = cy + dy
-                        if y < 0 or y >= ny:
-                            continue
-                        row = nx * (y + ny * z)
-                        j1 = cell_start[row + xhi]
-                        j0 = i + 1 if (dz == 0 and dy == 0) else cell_start[row + xlo]
-                        for j in range(j0, j1):
-                            keep = (_dist2(xs, j, xi0, xi1, xi2, DIM) < r2max) \
-                                & (act_i | active[j])
-                            if FILL:
-                                if keep:
-                                    out[q] = j
-                                    q += 1
-                            else:
-                                q += keep
-                if not FILL:
-                    out[i] = q
+        total, width = out.shape
+        dim = width - 2
+        drho = np.empty(n_active)
+        du = np.empty(n_active)
+        acc = np.empty((n_active, dim))
+        for k in nb.prange(total):
+            i = order[k]
+            if i < n_active:
+                drho[i] = out[k, 0]
+                du[i] = out[k, 1]
+                for d in range(dim):
+                    acc[i, d] = out[k, 2 + d]
+        return drho, acc, du
 
-    return scan
+    return gather, scatter
 
 
+# ---------------------------------------------------------------- conflict-free schedule
 @nb.njit(cache=True)
 def _slabs(ncell, dim):
     """Slabs of at least CELL_DIV cell layers along the slowest axis: a pair starting in slab
@@ -229,10 +314,26 @@ def visit_order(cell_start, ncell, slabs, dim):
     return out
 
 
+# ---------------------------------------------------------------- the pair sums
+@nb.njit(cache=True, inline="always")
+def _add_moments(out, i, w, d0, d1, d2, dim):
+    """out[i] += w x_ij (x) x_ij, in symmetric storage (see n_moments)."""
+    out[i, 0] += w * d0 * d0
+    if dim >= 2:
+        out[i, 1] += w * d0 * d1
+    if dim == 2:
+        out[i, 2] += w * d1 * d1
+    if dim == 3:
+        out[i, 2] += w * d0 * d2
+        out[i, 3] += w * d1 * d1
+        out[i, 4] += w * d1 * d2
+        out[i, 5] += w * d2 * d2
+
+
 @functools.lru_cache(maxsize=None)
 def _make_moments(dim, kid, par):
-    """M_i = -sum_j V_j g_ij x_ij x_ij^T (x_ij = x_i - x_j, grad_i W_ij = g_ij x_ij), the
-    moment matrix of the gradient correction, over the pair list (both ends of each pair)."""
+    """Gradient correction, its own pass before the rates: M_i = -sum_j V_j g_ij x_ij x_ij^T
+    (x_ij = x_i - x_j, grad_i W_ij = g_ij x_ij), over the pair list (both ends of each pair)."""
     DIM, KID, PAR = int(dim), int(kid), bool(par)
     NM = n_moments(DIM)
 
@@ -253,34 +354,17 @@ def _make_moments(dim, kid, par):
                 for q0 in range(cell_start[slabs[s]], cell_start[slabs[s + 1]]):
                     i = visit[q0]
                     vi = vol[i]
+                    xi0 = xs[i, 0]
+                    xi1 = xs[i, 1] if DIM >= 2 else 0.0
+                    xi2 = xs[i, 2] if DIM >= 3 else 0.0
                     for q in range(start[i], start[i + 1]):
                         j = nbr[q]
-                        d0 = xs[i, 0] - xs[j, 0]
-                        d1 = xs[i, 1] - xs[j, 1] if DIM >= 2 else 0.0
-                        d2 = xs[i, 2] - xs[j, 2] if DIM >= 3 else 0.0
-                        r2 = d0 * d0 + d1 * d1 + d2 * d2
+                        d0, d1, d2, r2 = separation(xs, j, xi0, xi1, xi2, DIM)
                         if r2 >= r2max:
                             continue
-                        r = np.sqrt(r2)
-                        g = gfac * shape_df(KID, r * inv_h, DIM) / r
-                        wi, wj = -vol[j] * g, -vi * g
-                        out[i, 0] += wi * d0 * d0
-                        out[j, 0] += wj * d0 * d0
-                        if DIM >= 2:
-                            out[i, 1] += wi * d0 * d1
-                            out[j, 1] += wj * d0 * d1
-                        if DIM == 2:
-                            out[i, 2] += wi * d1 * d1
-                            out[j, 2] += wj * d1 * d1
-                        if DIM == 3:
-                            out[i, 2] += wi * d0 * d2
-                            out[j, 2] += wj * d0 * d2
-                            out[i, 3] += wi * d1 * d1
-                            out[j, 3] += wj * d1 * d1
-                            out[i, 4] += wi * d1 * d2
-                            out[j, 4] += wj * d1 * d2
-                            out[i, 5] += wi * d2 * d2
-                            out[j, 5] += wj * d2 * d2
+                        g = kernel_gradient(KID, DIM, gfac, inv_h, np.sqrt(r2))
+                        _add_moments(out, i, -vol[j] * g, d0, d1, d2, DIM)
+                        _add_moments(out, j, -vi * g, d0, d1, d2, DIM)
 
     return moments
 
@@ -309,7 +393,7 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
         record_columns, active: rates wanted) over the pair list (start, nbr) into
         out[:, (drho, du, acc...)]; npairs sums to the directed neighbour pairs within the
         support with an active first particle."""
-        parallel_variant = PAR  # noqa: F841  (numba's cache key, see _make_build)
+        parallel_variant = PAR  # noqa: F841  (numba's cache key, see cells._make_scan)
         correction = CG  # noqa: F841
         which = PART  # noqa: F841
         n = xs.shape[0]
@@ -340,12 +424,12 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
                     mi = rec[i, M]
                     csi = rec[i, CS] if AV else 0.0
                     rhoi = rec[i, RH] if AV else 0.0
-                    li00 = rec[i, LC] if CG else 0.0
-                    li01 = rec[i, L01] if CG and DIM >= 2 else 0.0
-                    li11 = rec[i, L11] if CG and DIM >= 2 else 0.0
-                    li02 = rec[i, L02] if CG and DIM >= 3 else 0.0
-                    li12 = rec[i, L12] if CG and DIM >= 3 else 0.0
-                    li22 = rec[i, L22] if CG and DIM >= 3 else 0.0
+                    li = (rec[i, LC] if CG else 0.0,
+                          rec[i, L01] if CG and DIM >= 2 else 0.0,
+                          rec[i, L11] if CG and DIM >= 2 else 0.0,
+                          rec[i, L02] if CG and DIM >= 3 else 0.0,
+                          rec[i, L12] if CG and DIM >= 3 else 0.0,
+                          rec[i, L22] if CG and DIM >= 3 else 0.0)
                     a0 = 0.0
                     a1 = 0.0
                     a2 = 0.0
@@ -355,21 +439,10 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
                     nact = 0
                     for q in range(start[i], start[i + 1]):
                         j = nbr[q]
-                        d0 = xi0 - xs[j, 0]
-                        r2 = d0 * d0
-                        d1 = 0.0
-                        d2 = 0.0
-                        if DIM >= 2:
-                            d1 = xi1 - xs[j, 1]
-                            r2 += d1 * d1
-                        if DIM >= 3:
-                            d2 = xi2 - xs[j, 2]
-                            r2 += d2 * d2
+                        d0, d1, d2, r2 = separation(xs, j, xi0, xi1, xi2, DIM)
                         if r2 >= r2max:      # in the list's skin, not in the support
                             continue
-                        r = np.sqrt(r2)
-                        # grad_i W = dW/dr * x_ij / r = -grad_j W
-                        g = gfac * shape_df(KID, r * inv_h, DIM) / r
+                        g = kernel_gradient(KID, DIM, gfac, inv_h, np.sqrt(r2))
                         dv0 = vi0 - rec[j, 0]
                         dv1 = (vi1 - rec[j, 1]) if DIM >= 2 else 0.0
                         dv2 = (vi2 - rec[j, 2]) if DIM >= 3 else 0.0
@@ -379,62 +452,39 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
                         if DIM >= 3:
                             vdotx += dv2 * d2
                         if CG:
-                            # corrected gradient (L_i + L_j) / 2 grad_i W_ij
-                            gx0 = g * d0
-                            gx1 = g * d1
-                            gx2 = g * d2
-                            l00 = 0.5 * (li00 + rec[j, LC])
-                            e0 = l00 * gx0
-                            e1 = 0.0
-                            e2 = 0.0
-                            if DIM >= 2:
-                                l01 = 0.5 * (li01 + rec[j, L01])
-                                l11 = 0.5 * (li11 + rec[j, L11])
-                                e0 += l01 * gx1
-                                e1 = l01 * gx0 + l11 * gx1
-                            if DIM >= 3:
-                                l02 = 0.5 * (li02 + rec[j, L02])
-                                l12 = 0.5 * (li12 + rec[j, L12])
-                                l22 = 0.5 * (li22 + rec[j, L22])
-                                e0 += l02 * gx2
-                                e1 += l12 * gx2
-                                e2 = l02 * gx0 + l12 * gx1 + l22 * gx2
+                            e0, e1, e2 = corrected_gradient(g, d0, d1, d2, li, rec, j, LC, DIM)
                             vdotg = dv0 * e0 + dv1 * e1 + dv2 * e2
                         else:
                             vdotg = vdotx * g      # the same seen from j: v_ji . grad_j W
+                        # P_i + P_j: momentum (background-subtracted with BG) and energy
                         pij = Pmi + rec[j, PM]
                         pe = (Pei + rec[j, PE]) if BG else pij
                         if AV:
-                            # mu = 0 for receding pairs makes Pi_ij exactly 0 without a
-                            # (badly predicted) branch
-                            mu = h * min(vdotx, 0.0) / (r2 + h2eta)
-                            visc = (-alpha * 0.5 * (csi + rec[j, CS]) * mu
-                                    + beta * mu * mu) / (0.5 * (rhoi + rec[j, RH]))
+                            visc = artificial_viscosity(vdotx, r2, h, h2eta, alpha, beta, csi,
+                                                        rec[j, CS], rhoi, rec[j, RH])
                             pij += visc
                             pe += visc
                         mj = rec[j, M]
                         if CONT:
-                            w = 0.5 * pe * vdotg
-                            dr += mj * vdotg
-                            de += mj * w
-                            out[j, DR] += mi * vdotg
-                            out[j, DU] += mi * w
+                            to_i, to_j = continuity(vdotg, mi, mj)
+                            dr += to_i
+                            out[j, DR] += to_j
+                            to_i, to_j = energy(pe, vdotg, mi, mj)
+                            de += to_i
+                            out[j, DU] += to_j
                         if MOM:
                             if CG:
-                                fd = pij * e0
+                                f0, f1, f2 = momentum_corrected(pij, e0, e1, e2)
                             else:
-                                f = pij * g
-                                fd = f * d0
-                            a0 -= mj * fd
-                            out[j, A] += mi * fd
+                                f0, f1, f2 = momentum(pij, g, d0, d1, d2)
+                            a0 -= mj * f0
+                            out[j, A] += mi * f0
                             if DIM >= 2:
-                                fd = pij * e1 if CG else f * d1
-                                a1 -= mj * fd
-                                out[j, A + 1] += mi * fd
+                                a1 -= mj * f1
+                                out[j, A + 1] += mi * f1
                             if DIM >= 3:
-                                fd = pij * e2 if CG else f * d2
-                                a2 -= mj * fd
-                                out[j, A + 2] += mi * fd
+                                a2 -= mj * f2
+                                out[j, A + 2] += mi * f2
                         cnt += 1
                         nact += active[j]
                     out[i, DR] += dr
@@ -485,43 +535,3 @@ def invert_moments(mom, use, out):
             else:
                 out[k, 0], out[k, 1], out[k, 2] = 1.0, 0.0, 0.0
                 out[k, 3], out[k, 4], out[k, 5] = 1.0, 0.0, 1.0
-
-
-@nb.njit(cache=True)
-def shepard_sample(points, xs, src, cstart, cand, ms, rhos, fs, h, support, sig, kid):
-    """Shepard-normalised kernel interpolation of f at points, over the candidate particles
-    cand[cstart[k]:cstart[k + 1]] of point k (indices into xs; particle j carries the mass,
-    density and f of source src[j])."""
-    npt, dim = points.shape
-    out = np.full(npt, np.nan)
-    r2max = (support * h) ** 2
-    for k in range(npt):
-        num = 0.0
-        den = 0.0
-        for q in range(cstart[k], cstart[k + 1]):
-            j = cand[q]
-            r2 = 0.0
-            for d in range(dim):
-                t = points[k, d] - xs[j, d]
-                r2 += t * t
-            if r2 < r2max:
-                i = src[j]
-                w = ms[i] / rhos[i] * shape_f(kid, np.sqrt(r2) / h, dim)
-                num += w * fs[i]
-                den += w
-        if den > 0.0:
-            out[k] = num / den
-    return out
-
-
-def sample_candidates(points, xs, reach):
-    """Candidates of `shepard_sample`: for each point the particles within `reach` (a k-d
-    tree query), as (cstart, cand)."""
-    from scipy.spatial import cKDTree
-    found = cKDTree(xs).query_ball_point(points, reach)
-    sizes = np.array([len(f) for f in found], dtype=np.int64)
-    cstart = np.zeros(len(found) + 1, dtype=np.int64)
-    np.cumsum(sizes, out=cstart[1:])
-    cand = (np.concatenate([np.asarray(f, dtype=np.int64) for f in found]) if len(found)
-            else np.zeros(0, dtype=np.int64))
-    return cstart, cand

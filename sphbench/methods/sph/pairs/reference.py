@@ -1,12 +1,13 @@
-"""Plain numpy right-hand side: the reference the compiled kernel is tested against.
+"""Plain numpy right-hand side: the reference the compiled pair loop is tested against.
 
-Same equations as `rhs.py`, written over all pairs with dense arrays (small N only).
+Same equations as `pair_loop.py`, written over all pairs with dense arrays (small N only), one
+function per physics term beside the compiled one of the same name; `rhs_numpy` assembles them.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ...kernels import dWdr
+from ..kernels import dWdr
 
 
 def pair_geometry(x, kernel, h):
@@ -19,6 +20,19 @@ def pair_geometry(x, kernel, h):
         g = np.where(np.isfinite(r), dWdr(kernel, np.where(np.isfinite(r), r, 0.0), h, dim) / r,
                      0.0)
     return dx, r, g
+
+
+# ---------------------------------------------------------------- one function per term
+def pressure_terms(p, rho, p0, background_pressure):
+    """(P for the momentum equation, P for the energy equation): p / rho^2 both, or
+    (p - p0) / rho^2 for the momentum with background-pressure subtraction."""
+    P_full = p / rho**2
+    P_mom = (p - p0) / rho**2 if background_pressure else P_full
+    return P_mom, P_full
+
+
+def sound_speed(gamma, p, rho):
+    return np.sqrt(gamma * p / rho)
 
 
 def correction_numpy(x, rho, m, active, *, kernel, h):
@@ -34,32 +48,55 @@ def correction_numpy(x, rho, m, active, *, kernel, h):
     return L
 
 
+def corrected_gradient(L, grad):
+    """Gradient correction: (L_i + L_j) / 2 grad_i W_ij for all pairs (L: (n, dim, dim))."""
+    return 0.5 * np.einsum("ijab,ijb->ija", L[:, None] + L[None, :], grad)
+
+
+def artificial_viscosity(vdotx, r, c, rho, *, h, alpha, beta, eta2):
+    """Monaghan's Pi_ij for all pairs (zero for receding pairs and on the diagonal)."""
+    rf = np.where(np.isfinite(r), r, 0.0)
+    mu = h * vdotx / (rf**2 + eta2 * h * h)
+    visc = (-alpha * 0.5 * (c[:, None] + c[None, :]) * mu + beta * mu**2) / (
+        0.5 * (rho[:, None] + rho[None, :]))
+    return np.where((vdotx < 0) & np.isfinite(r), visc, 0.0)
+
+
+def continuity(m, vdotg):
+    """d rho_i / dt = sum_j m_j v_ij . grad_i W_ij."""
+    return np.sum(m[None, :] * vdotg, axis=1)
+
+
+def momentum(m, pij, grad):
+    """d v_i / dt = -sum_j m_j (P_i + P_j + Pi_ij) grad_i W_ij."""
+    return -np.sum((m[None, :] * pij)[:, :, None] * grad, axis=1)
+
+
+def energy(m, pe, vdotg):
+    """d u_i / dt = 1/2 sum_j m_j (P_i + P_j + Pi_ij) v_ij . grad_i W_ij (full pressure)."""
+    return 0.5 * np.sum(m[None, :] * pe * vdotg, axis=1)
+
+
+# ---------------------------------------------------------------- all together
 def rhs_numpy(x, v, rho, p, c, m, active, *, kernel, h, p0, alpha, beta, eta2,
               background_pressure, gradient_correction=False):
     """Derivatives (drho, acc, du) for the particles flagged active; the others only act as
     neighbours (ghosts)."""
-    n, dim = x.shape
     dx, r, g = pair_geometry(x, kernel, h)
     grad = g[:, :, None] * dx                          # grad_i W_ij
-    if gradient_correction:                            # (L_i + L_j) / 2 grad_i W_ij
-        L = correction_numpy(x, rho, m, active, kernel=kernel, h=h)
-        grad = 0.5 * np.einsum("ijab,ijb->ija", L[:, None] + L[None, :], grad)
+    if gradient_correction:
+        grad = corrected_gradient(correction_numpy(x, rho, m, active, kernel=kernel, h=h), grad)
     dv = v[:, None, :] - v[None, :, :]
     vdotg = np.sum(dv * grad, axis=-1)
     vdotx = np.sum(dv * dx, axis=-1)
-    P_full = p / rho**2
-    P_mom = (p - p0) / rho**2 if background_pressure else P_full
+    P_mom, P_full = pressure_terms(p, rho, p0, background_pressure)
     pij = P_mom[:, None] + P_mom[None, :]
     pe = P_full[:, None] + P_full[None, :]
     if alpha > 0 or beta > 0:
-        rf = np.where(np.isfinite(r), r, 0.0)
-        mu = h * vdotx / (rf**2 + eta2 * h * h)
-        visc = (-alpha * 0.5 * (c[:, None] + c[None, :]) * mu + beta * mu**2) / (
-            0.5 * (rho[:, None] + rho[None, :]))
-        visc = np.where((vdotx < 0) & np.isfinite(r), visc, 0.0)
+        visc = artificial_viscosity(vdotx, r, c, rho, h=h, alpha=alpha, beta=beta, eta2=eta2)
         pij = pij + visc
         pe = pe + visc
-    drho = np.sum(m[None, :] * vdotg, axis=1)
-    acc = -np.sum((m[None, :] * pij)[:, :, None] * grad, axis=1)
-    du = 0.5 * np.sum(m[None, :] * pe * vdotg, axis=1)
+    drho = continuity(m, vdotg)
+    acc = momentum(m, pij, grad)
+    du = energy(m, pe, vdotg)
     return drho[active], acc[active], du[active]

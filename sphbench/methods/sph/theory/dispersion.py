@@ -1,73 +1,9 @@
 """Linear dispersion relation of the discrete 1-D SPH operator on a regular lattice.
 
-Why: the paper's Fig. 5 (Hahn & Negrut 2010, §3.2) shows a wave-speed error that depends on
-h/s, vanishes at integer h/s and peaks near h = 1.5 s. This module predicts that dependence
-from the SPH equations alone, without running the solver.
-
-Equations (those of `sphbench.methods.sph.rhs`, 1-D, no artificial viscosity). With
-F(r) = dW/dx (odd; F(r) = W'(|r|) sign r) and x_ij = x_i - x_j:
-  d rho_i/dt = sum_j m (v_i - v_j) F(x_ij)
-  d v_i/dt   = -sum_j m (P_i + P_j) F(x_ij),   P = p/rho^2 ("full")
-                                              or (p - p0)/rho^2 ("background-subtracted")
-  d u_i/dt   = 1/2 sum_j m (p_i/rho_i^2 + p_j/rho_j^2) (v_i - v_j) F(x_ij)   (always full p)
-  p = (gamma - 1) rho u.
-
-Derivation. Rest state: x_j = j s, v = 0, rho = rho0, u = u0, m = rho0 s; it is an equilibrium
-because sum_j F(x_ij) = 0 on the symmetric lattice. Perturb x_j = j s + xi_j, with
-xi_j, v_j, drho_j, du_j ~ exp(i k x_j - i omega t); write r_j = j s (j != 0).
- * Continuity, first order:  d(drho)/dt = m sum_j (v_i - v_j) F(r_ij)
-   = m v sum_r (1 - e^{-ikr}) F(r) = i m S1 v,   S1(k) = sum_j sin(k r_j) F(r_j)
-   (the cosine part of an odd F sums to zero). With v = d xi/dt and both zero at rest,
-   drho = i m S1 xi at all times (a discrete, exact-at-first-order statement).
- * Energy, first order: du_i/dt = (p0/rho0^2) d rho_i/dt (the same lattice sum), so
-   du = (p0/rho0^2) drho and dp = (gamma-1)(u0 drho + rho0 du) = c^2 drho, c^2 = gamma p0/rho0:
-   the SPH energy equation makes the perturbation isentropic.
- * Momentum, first order (two parts: pressure perturbation, and displaced particles under the
-   background P0):
-     dv_i/dt = -m sum_j (dP_i + dP_j) F(r_ij) - 2 m P0 sum_j F'(r_ij) (xi_i - xi_j)
-   sum_j dP_j F(x_i - x_j) = dP sum_r e^{-ikr} F(r) = -i S1 dP, so the first part is i m S1 dP;
-   F' = W''(|r|) is even, so the second is -2 m P0 S2 xi with S2(k) = sum_j (1 - cos k r_j) W''.
-   dP = A drho with A = d(p/rho^2)/d rho = (c^2 - 2 p0/rho0)/rho0^2, P0 = p0/rho0^2 (full), or
-   A = c^2/rho0^2, P0 = 0 (background-subtracted: p0 drops out of the momentum equation).
- * Hence  -omega^2 xi = i m S1 A (i m S1 xi) - 2 m P0 S2 xi, i.e.
-       omega^2 = m^2 S1^2 A + 2 m P0 S2.
-   This confirms the relation given in the brief; no correction was needed.
-   Continuum check: m S1 -> -rho0 k W_hat(k), m S2 -> rho0 k^2 W_hat(k) (W_hat the Fourier
-   transform of W, -> 1 as k -> 0), so omega -> c k for both formulations: the -2 p0/rho0 in A
-   is cancelled by the position term in the continuum, but not on the lattice.
-   Note A < 0 for gamma < 2 in the full formulation, so omega^2 > 0 needs the S2 term; where it
-   is negative the lattice is unstable (tensile instability); `omega_squared` reports it.
-
-Long waves. sin(kr) ~ kr, 1 - cos(kr) ~ (kr)^2/2 give m S1 ~ -rho0 a1 k, m S2 ~ rho0 a2 k^2 with
-   a1 = -(m/rho0) sum_j r_j F(r_j)            (continuum value int W dr = 1)
-   a2 =  (m/rho0) sum_j (r_j^2 / 2) W''(r_j)  (continuum value 1)
-so c_num^2 = a1^2 rho0^2 A + 2 rho0 P0 a2 = a1^2 (c^2 - 2 p0/rho0) + 2 a2 p0/rho0 (full) or
-a1^2 c^2 (background-subtracted). Since p0/rho0 = c^2/gamma, a 1 % error in a2 moves c_num by
-~0.7 % in the full formulation: the position term dominates the h/s dependence there.
-The j = 0 terms vanish (sin 0 = 1 - cos 0 = 0), so a1 - 1 and a2 - 1 are pure sampling
-(Poisson-summation) errors of r W'(r) and r^2 W''(r)/2. They are zero at integer h/s for the
-B-splines (cubic, quintic) and otherwise algebraic in s/h, set by the jumps of W''' at the
-knots: a1 - 1 ~ (s/h)^4, a2 - 1 ~ (s/h)^2 for cubic and Wendland C2, (s/h)^6 and (s/h)^4 for
-the quintic (e.g. cubic h/s = 4.5: -1.5e-4 and -2.5e-2; Wendland h/s = 4: -2.4e-4, -3.9e-2).
-
-Eq. 18 prediction (piston-driven step). In the plateau behind a front that travels at c_f every
-particle moves at v0 and started when the front passed, so xi = v0 (t - x/c_f) and
-d xi/dx = -v0/c_f. The continuity relation drho = i m S1 xi becomes, for long waves,
-drho = -a1 rho0 d xi/dx = a1 rho0 v0 / c_f: the SPH density sees the true compression scaled by
-a1 (particle spacing changes by v0/c_f, density by a1 times that). The same follows from the
-k -> 0 eigenvector (drho/v = -m S1/omega -> a1 rho0/c_f) and holds for the step response at late
-times, whose plateau is set by the k -> 0 limit. With dp = c^2 drho (isentropic, above):
-   p_high - p0 = c^2 a1 rho0 v0 / c_f,   c_eq18 = gamma p0 v0/(p_high - p0) = c_f / a1,
-with c_f = c_num. This confirms the brief's reasoning. Consequence: with background subtraction
-c_f = a1 c and Eq. 18 returns c exactly for every h/s (while the front itself moves at a1 c);
-only the full formulation gives an Eq. 18 error, (c_num/a1 - c)/c.
-Assumptions: linear regime, interior particles (a mirror wall half a spacing from the first
-particle continues the lattice and the linear displacement field, so the first ten particles
-see the interior plateau), late enough that the plateau has formed; dim = 1 kernel constants.
-Verification (`tests/test_dispersion.py`): omega(k) equals the eigenvalues of a finite-difference
-Jacobian of a nonlinear SPH right-hand side (x, v, rho, u on a 64-particle ring) to ~1e-9
-relative, both as a whole spectrum and per Fourier block; a time-integrated smooth step gives
-the predicted Eq. 18 plateau to 2e-4, and the area under an abrupt step grows at c_f to 1e-5.
+omega^2 = m^2 S1^2 A + 2 m P0 S2 (lattice sums S1, S2 of the kernel's first and second
+derivatives), its long-wave speed and the Eq. 18 wave speed it predicts for a piston-driven
+step, for the full and the background-subtracted momentum equation, from the SPH equations
+alone (no solver run). Derivation, assumptions and verification: docs/sph-dispersion.md.
 """
 from __future__ import annotations
 
@@ -76,8 +12,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from . import kernels
-from .scene import Medium
+from .. import kernels
+from ....scene import Medium
 
 FORMULATIONS = ("full", "background-subtracted")
 

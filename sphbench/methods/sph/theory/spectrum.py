@@ -1,31 +1,10 @@
 """Linear stability of the SPH rest state: eigenvalues of the semi-discrete system.
 
-Why: at a density jump between [[media]] the standard SPH forms (continuity density, symmetric
-p/rho^2 momentum with background subtraction, full-pressure energy; `rhs.py`) weight a
-neighbour by its mass m_j = rho_j s^dim, so a light particle beside heavy ones is coupled
-rho2/rho1 times more stiffly than in the bulk. This module measures what that does, without
-time stepping: the Jacobian J of the rates (dx/dt = v, dv/dt, drho/dt, du/dt) about the rest
-state (each particle at its medium's rho0, u0; v = 0), by central differences of the solver's
-own right-hand side (`solver._System.evaluate`, walls and all), and its eigenvalues.
-
-  * max Re(lambda) > 0: the rest state itself is unstable (growth whatever the time step);
-  * max |Im(lambda)| = omega_max: kick-drift-kick leapfrog is stable for omega_max dt < 2.
-
-Measured (1-D, 60 or 120 particles alike, cubic spline, rigid walls, c1 = 376.6 m/s,
-s = 1e-4 m), in units of c1 / s: uniform gas omega_max = 0.81 (h/s = 1.3); density ratio 4:
-1.50, growth < 1e-15; 9: 3.50, < 1e-15; 16: 6.38, growth 1.5e-4; 100: 41.2, growth 3.7e-2.
-At h/s = 2 growth appears already at ratio 2 (3.8e-4), 9 (1.1e-2) and 100 (7.1e-2). The
-solver's default time step is 0.2 h / c1 = 0.26 s / c1 at h/s = 1.3, so ratio 100 also breaks
-the leapfrog limit (omega_max dt = 10.7).
-
-The solver's step (`solver.run`: kick v, rho, u with the stored rates F_n; drift; rates at
-the predicted v, rho, u + dt/2 F_n; kick) is not the symplectic leapfrog for the first-order
-pair (rho, v): on an oscillation of frequency omega it amplifies by about 1 + (omega dt)^4 / 8
-per step (scalar model: omega dt = 0.21 -> 1.00053). `step_radius` gives the spectral radius
-of that step on the linearised system. Measured: uniform gas, default dt, h/s = 1.3: 1.00053,
-and a solver run from random 1e-9 m/s noise grows at 5.1e-4 per step (kinetic energy x1.6e7
-over 18,900 steps); density ratio 4: 1.0080 (the grid-scale noise that grows at the
-interface of the two-media-z2 scene); ratio 100: 16.1, and still 1.0125 at dt / 25.
+The Jacobian of the solver's own rates (`solver.ParticleSystem.evaluate`, walls and all) about
+the rest state, by central differences, and its eigenvalues: max Re(lambda) > 0 means the rest
+state itself is unstable; max |Im(lambda)| = omega_max bounds the leapfrog's time step
+(omega_max dt < 2). Why (density jumps between [[media]]) and what was measured:
+docs/sph-rest-spectrum.md.
 """
 from __future__ import annotations
 
@@ -38,11 +17,11 @@ MAX_UNKNOWNS = 4000     # the Jacobian is dense: (2 dim + 2) N columns of RHS ev
 def rest_jacobian(scene, settings, rel_step=1e-7):
     """Jacobian of the SPH rates about the scene's rest state (fields of `initial` ignored),
     over the movable particles' (x, v, rho, u); returns (J, state names)."""
-    from .particles import FIXED
-    from .solver import _System
+    from ..particles import FIXED
+    from ..solver import ParticleSystem
     st = dict(settings)
     st.setdefault("dt_used", float("nan"))
-    sysm = _System(scene, st)
+    sysm = ParticleSystem(scene, st)
     P = sysm.parts
     dim, n = scene.dim, P.n
     if (2 * dim + 2) * n > MAX_UNKNOWNS:
