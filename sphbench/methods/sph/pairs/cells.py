@@ -1,5 +1,6 @@
-"""Cell-linked lists by counting sort, the one traversal of a cell's stencil, and a
-brute-force reference to test them against.
+"""Cell-linked lists by counting sort, the one traversal of a cell's stencil, the pair-list
+scan built on it, the conflict-free slab schedule of the threaded pair sums, and a brute-force
+reference to test them against.
 
 Every neighbour search (the pair-list build, `count_neighbours`, the Adami wall sums) visits
 the same stencil: cells of size radius / CELL_DIV, +-reach cells per existing axis, row by row
@@ -116,6 +117,59 @@ def _make_scan(dim, par, fill):
                     out[i] = q
 
     return scan
+
+
+# ---------------------------------------------------------------- conflict-free schedule
+MAX_SLABS = 256       # parallel work items per evaluation: enough to balance the threads
+
+
+@nb.njit(cache=True)
+def cell_slabs(ncell, dim):
+    """Slabs of at least CELL_DIV cell layers along the slowest axis: a pair starting in slab
+    s writes only to slabs s and s + 1, so all even slabs can run concurrently, then all odd
+    ones. Returns the first cell of each slab and one past the last."""
+    sa = dim - 1
+    nslab = max(min(ncell[sa] // CELL_DIV, MAX_SLABS), 1)
+    thick = ncell[sa] // nslab
+    stride = 1
+    for a in range(sa):
+        stride *= ncell[a]
+    bounds = np.empty(nslab + 1, dtype=np.int64)
+    for s in range(nslab):
+        bounds[s] = s * thick * stride
+    bounds[nslab] = ncell[sa] * stride
+    return bounds
+
+
+TILE_ROWS = 8     # 3-D: a slab is visited in tiles of this many cell rows across y, all its
+                  # z-layers each, so the rows a particle's pairs write to are still in cache
+                  # (memory order alone revisits them only a whole z-layer later)
+
+
+@nb.njit(cache=True)
+def visit_order(cell_start, ncell, slabs, dim):
+    """The order in which the sums visit the particles (all indices, each once): memory order
+    in 1-D and 2-D; in 3-D, within each slab, tiles of TILE_ROWS y-rows, each over the slab's
+    z-layers. Slabs keep their particle sets, so the conflict-free scheme is unchanged."""
+    total = cell_start[-1]
+    out = np.empty(total, dtype=np.int64)
+    if dim < 3:
+        for k in range(total):
+            out[k] = k
+        return out
+    nx, ny = ncell[0], ncell[1]
+    layer = nx * ny
+    q = 0
+    for s in range(slabs.shape[0] - 1):
+        z0, z1 = slabs[s] // layer, slabs[s + 1] // layer
+        for y0 in range(0, ny, TILE_ROWS):
+            for z in range(z0, z1):
+                for y in range(y0, min(y0 + TILE_ROWS, ny)):
+                    row = nx * (y + ny * z)
+                    for i in range(cell_start[row], cell_start[row + nx]):
+                        out[q] = i
+                        q += 1
+    return out
 
 
 @nb.njit(cache=True)

@@ -13,9 +13,8 @@ import numba as nb
 import numpy as np
 
 from ..walls import MIRROR_HI, MIRROR_LO
-from .cells import CELL_DIV, cell_sort, pair_scan
-from .pair_loop import PairLoop, _slabs, invert_moments, n_moments, record_columns, \
-    record_io, visit_order
+from .cells import CELL_DIV, cell_slabs, cell_sort, pair_scan, visit_order
+from .pair_loop import PairLoop, invert_moments, n_moments, record_columns, record_io
 
 
 @nb.njit(cache=True)
@@ -84,7 +83,7 @@ class PairList:
         pair_scan(dim, var.par, True)(xs, active, cell_start, ncell, r2max, start, nbr)
         self.order, self.cell_start, self.ncell = order, cell_start, ncell
         self.start, self.nbr, self.active = start, nbr, active
-        self.slabs = _slabs(ncell, dim)
+        self.slabs = cell_slabs(ncell, dim)
         self.visit = visit_order(cell_start, ncell, self.slabs, dim)
         self.src = np.ascontiguousarray(src[order])
         self.code = np.ascontiguousarray(code[order], dtype=np.int8)

@@ -5,7 +5,8 @@ Each physics term is one small function in the "physics terms" section below, in
 loop (numba `inline="always"`), and each is called under its compile-time flag, so a
 switched-off term leaves no trace in the compiled code. The equations, with the kernel-gradient
 correction, and the scheme that keeps the threaded sums free of conflicts: docs/sph-equations.md.
-Their numpy reference, term by term: `reference.py`.
+Their numpy reference, term by term: `reference.py`. The threads take slabs of cells in turn
+(`cells.cell_slabs`), so no two write to the same particle at once.
 
 The term functions live in this file on purpose: numba's cache notices edits of the file that
 defines a compiled function only, not of the files its inlined helpers come from.
@@ -20,11 +21,9 @@ import numpy as np
 
 from ..kernels import shape_df
 from ..walls import MIRROR_HI, MIRROR_LO, SHIFT_DOWN, SHIFT_UP
-from .cells import CELL_DIV
 
 
 PARALLEL_MIN = 4096   # below this many particles, threads cost more than they save
-MAX_SLABS = 256       # parallel work items per evaluation: enough to balance the threads
 
 
 # ---------------------------------------------------------------- physics terms
@@ -262,56 +261,6 @@ def record_io(par):
         return drho, acc, du
 
     return gather, scatter
-
-
-# ---------------------------------------------------------------- conflict-free schedule
-@nb.njit(cache=True)
-def _slabs(ncell, dim):
-    """Slabs of at least CELL_DIV cell layers along the slowest axis: a pair starting in slab
-    s writes only to slabs s and s + 1, so all even slabs can run concurrently, then all odd
-    ones. Returns the first cell of each slab and one past the last."""
-    sa = dim - 1
-    nslab = max(min(ncell[sa] // CELL_DIV, MAX_SLABS), 1)
-    thick = ncell[sa] // nslab
-    stride = 1
-    for a in range(sa):
-        stride *= ncell[a]
-    bounds = np.empty(nslab + 1, dtype=np.int64)
-    for s in range(nslab):
-        bounds[s] = s * thick * stride
-    bounds[nslab] = ncell[sa] * stride
-    return bounds
-
-
-TILE_ROWS = 8     # 3-D: a slab is visited in tiles of this many cell rows across y, all its
-                  # z-layers each, so the rows a particle's pairs write to are still in cache
-                  # (memory order alone revisits them only a whole z-layer later)
-
-
-@nb.njit(cache=True)
-def visit_order(cell_start, ncell, slabs, dim):
-    """The order in which the sums visit the particles (all indices, each once): memory order
-    in 1-D and 2-D; in 3-D, within each slab, tiles of TILE_ROWS y-rows, each over the slab's
-    z-layers. Slabs keep their particle sets, so the conflict-free scheme is unchanged."""
-    total = cell_start[-1]
-    out = np.empty(total, dtype=np.int64)
-    if dim < 3:
-        for k in range(total):
-            out[k] = k
-        return out
-    nx, ny = ncell[0], ncell[1]
-    layer = nx * ny
-    q = 0
-    for s in range(slabs.shape[0] - 1):
-        z0, z1 = slabs[s] // layer, slabs[s + 1] // layer
-        for y0 in range(0, ny, TILE_ROWS):
-            for z in range(z0, z1):
-                for y in range(y0, min(y0 + TILE_ROWS, ny)):
-                    row = nx * (y + ny * z)
-                    for i in range(cell_start[row], cell_start[row + nx]):
-                        out[q] = i
-                        q += 1
-    return out
 
 
 # ---------------------------------------------------------------- the pair sums
