@@ -276,7 +276,7 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
                 or sysm.terms.repulsive_walls else "")
              + (f", a density jump of {_density_ratio(scene):.3g} between [[media]] (the "
                 "light particles beside heavy ones form a stiff mode: the rest state grows "
-                "from a jump of about 10 up, whatever dt; sphbench.methods.sph.theory.spectrum)"
+                "from a jump of about 10 up, whatever dt; sphbench.methods.sph.spectrum)"
                 if scene.media else ""))
     for name, arr in (("position", x), ("velocity", v), ("density", rho), ("energy", u)):
         bad = ~np.isfinite(arr if arr.ndim == 1 else arr.sum(axis=1))
