@@ -78,7 +78,7 @@ def _step_radius(J, lam, scene, settings, dt):
     """The step acts on the state y and the stored rates F (see the module docstring): kick
     w1 = w + dt/2 F, drift x += dt v1, F' = rates(x, w1 + dt/2 F), kick w2 = w1 + dt/2 F'
     (w = v, rho, u)."""
-    from .solver import stability_limit
+    from ..solver import stability_limit
     dt = 0.5 * stability_limit(scene, settings) if dt is None else float(dt)
     N = J.shape[0]
     nx = N // 2 - N // (2 * scene.dim + 2)    # x block: dim per particle, as v
