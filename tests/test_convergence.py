@@ -4,7 +4,7 @@
 Measured orders between the finer pairs: FDTD 1.97, 1.99; py-pde 2.00, 2.00; k-Wave at
 machine precision (< 3e-15) throughout; SPH at h/s = 2 (integer: the lattice moments are exact)
 1.99, 1.97; SPH at a fixed h/s = 1.2 does not converge (6.4 % error at every resolution: the
-lattice's long-wave speed error, sphbench.dispersion); SPH with h/s growing as the spacing
+lattice's long-wave speed error, sphbench.methods.sph.theory.dispersion); SPH with h/s growing as the spacing
 shrinks converges (5.4 % -> 0.24 %).
 """
 from pathlib import Path

@@ -12,9 +12,9 @@ Measured (this machine, the full scenes; 1-D runs are cheap enough not to reduce
   Z2: 6.1e-3, 1.5e-3, 3.9e-4 (order 2.0).
   SPH, spacing 1e-4, h = 1.3 s, background_pressure, default dt: Z2 R_err 0.0226, T_err
   0.0089, E_err 0.0123; both pulses 2.2 % fast (R_shift -0.21, T_shift +0.23 widths: the
-  lattice long-wave speed sphbench.dispersion predicts at h/s = 1.3). Z10: unstable, stopped
+  lattice long-wave speed sphbench.methods.sph.theory.dispersion predicts at h/s = 1.3). Z10: unstable, stopped
   by the guard at step 200 (t = 1.4e-5 s), before the pulse reaches the interface: the rest
-  state beside a density jump of 100 is itself unstable (sphbench.methods.sph.spectrum).
+  state beside a density jump of 100 is itself unstable (sphbench.methods.sph.theory.spectrum).
 The bounds below sit a factor 1.5-3 above these measurements.
 """
 from pathlib import Path
@@ -27,7 +27,7 @@ from sphbench.errors import ConfigError, UnstableRunError
 from sphbench.methods import exact, fdtd
 from sphbench.methods.sph import solver as sph
 from sphbench.methods.sph.particles import build_particles
-from sphbench.methods.sph.spectrum import rest_spectrum
+from sphbench.methods.sph.theory.spectrum import rest_spectrum
 from sphbench.methods.sph.terms import select_terms
 from sphbench.scene import load_scene, scene_from_dict
 from sphbench.settings import resolve

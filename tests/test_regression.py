@@ -15,7 +15,7 @@ mirror walls, FDTD, exact) and boundary-noise-reduced (§3.3, the tube at 10 mm:
 treatment, FDTD, exact).
 
 Independent of the stored numbers, the full-pressure Eq. 18 errors must follow the linear
-dispersion relation of the lattice (sphbench.dispersion) where it is large.
+dispersion relation of the lattice (sphbench.methods.sph.theory.dispersion) where it is large.
 """
 import math
 import os

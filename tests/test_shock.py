@@ -9,7 +9,7 @@ SPH settings (chosen from a sweep of h/s = 1.0 ... 2.0, spacing 1e-3, 5e-4 and 2
 and without background pressure): spacing 1e-3, h = 2 s, alpha = 1, beta = 2, mirror walls,
 background_pressure = true, dt = the solver's default (half its stability limit
 0.4 h / (c + v0)). With full pressure the shock speed and the plateau are off by up to
-10.7 % and 14 % at non-integer h/s (the lattice term of sphbench.dispersion, acting on the
+10.7 % and 14 % at non-integer h/s (the lattice term of sphbench.methods.sph.theory.dispersion, acting on the
 compressed gas); with background subtraction by at most 2.6 % and 1.2 % at any h/s tried,
 and refining the spacing at fixed h/s changes the errors by < 0.5 points.
 

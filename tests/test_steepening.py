@@ -8,7 +8,7 @@ SPH settings (from a sweep of kernel cubic / quintic, h/s = 1, 1.2, 1.5, 2, full
 background subtraction, alpha = 0 ... 1; numbers in the README section of the lead): quintic
 spline, h = s, full pressure, alpha = 0, mirror walls, the solver's default dt.
  * cubic spline: the lattice makes the local sound speed depend on the compression at the
-   wrong rate (sphbench.dispersion long-wave speed of a compressed lattice: d c_num / d eps is
+   wrong rate (sphbench.methods.sph.theory.dispersion long-wave speed of a compressed lattice: d c_num / d eps is
    0.64 of the exact (gamma - 1) / 2 c0 at h/s = 2); the measured formation distance is off by
    -12 % (h/s = 2) and the pressure error reaches 11 % by r = 0.6, not improving with s.
    The quintic spline's rate is exact to 0.2 % at integer h/s.

@@ -5,7 +5,7 @@ points nearest the piston, as the paper does), the Eq. 18 wave speed gamma p0 v0
 the front speed from the half-plateau crossing, the relative L2 / Linf errors against the exact
 step on the method's own points, beside the run's wall time. The report overlays the Eq. 18
 speed that the linear dispersion relation of the discrete SPH operator predicts on the lattice
-(sphbench.dispersion, computed from the kernel, no fitting) and states each claim of the paper
+(sphbench.methods.sph.theory.dispersion, computed from the kernel, no fitting) and states each claim of the paper
 beside what was measured.
 """
 from __future__ import annotations
@@ -19,9 +19,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from .. import dispersion, metrics  # noqa: E402
+from .. import exact, metrics  # noqa: E402
+from ..methods.sph.theory import dispersion  # noqa: E402
 from ._claims import paper_claims  # noqa: E402
-from .. import exact  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 
 FULL, BG = "sph-full-pressure", "sph-background-subtracted"
@@ -308,7 +308,7 @@ def report(study, table, results, out_dir):
         "t, which ignores dispersive ripples; L2 / Linf errors are "
         "relative to the exact gauge pressure (Eq. 17) at the method's own points. "
         "predicted_wave_speed_rel_error is the Eq. 18 speed that the linear dispersion relation "
-        "of the discrete SPH operator on the regular lattice predicts (`sphbench.dispersion`, "
+        "of the discrete SPH operator on the regular lattice predicts (`sphbench.methods.sph.theory.dispersion`, "
         "no fitting), predicted_front_speed_rel_error the long-wave speed of that relation.", "",
         "## Summary (computed from the table below)", "",
         *summary(table), "",

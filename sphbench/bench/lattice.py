@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from ..methods.sph.solver import _System
+from ..methods.sph.solver import ParticleSystem
 from ..scene import scene_from_dict
 from ..settings import resolve
 
@@ -42,7 +42,7 @@ def lattice_settings(**kw):
 
 def perturbed_system(scene, settings, seed=0):
     """The solver's system for the scene, fluid velocities given a 1 mm/s random jitter."""
-    sysm = _System(scene, settings)
+    sysm = ParticleSystem(scene, settings)
     P = sysm.parts
     rng = np.random.default_rng(seed)
     P.v[:] += 1e-3 * rng.standard_normal(P.v.shape) * (P.kind == 0)[:, None]

@@ -31,7 +31,7 @@ CACHE_ENV = "SPHBENCH_CACHE"
 PACKAGE = "sphbench"
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 # Beside the method modules: what every run goes through.
-RUN_MODULES = ("sphbench.scene", "sphbench.settings", "sphbench.result", "sphbench.kernels")
+RUN_MODULES = ("sphbench.scene", "sphbench.settings", "sphbench.result", "sphbench.methods.sph.kernels")
 
 
 def canonical_json(obj):

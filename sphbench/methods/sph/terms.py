@@ -1,24 +1,25 @@
 """Which physics terms a scene and its settings call for.
 
-The SPH right-hand side and the boundary work are compiled from this selection: a term that is
-off is absent from the compiled code (numba freezes closure values as compile-time constants),
-so it costs nothing at run time.
+The SPH right-hand side (`pairs/pair_loop.py`, one function per term) and the boundary work
+are compiled from this selection: a term that is off is absent from the compiled code (numba
+freezes closure values as compile-time constants), so it costs nothing at run time.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ...kernels import kernel_id
 from .boundary import treatment
+from .kernels import kernel_id
+
+# always on: d rho / dt from the velocity divergence, the symmetrized pressure gradient, d u / dt
+# from p / rho^2 and the divergence
+ALWAYS = ("continuity", "momentum", "energy")
 
 
 @dataclass(frozen=True)
 class Terms:
     dim: int
     kernel: str
-    continuity: bool = True             # d rho / dt from the velocity divergence
-    momentum: bool = True               # symmetrized pressure gradient
-    energy: bool = True                 # d u / dt from p / rho^2 and the divergence
     artificial_viscosity: bool = False  # Monaghan Pi_ij (alpha or beta > 0)
     background_pressure: bool = False   # p - p0 in the momentum equation
     periodic: bool = False              # periodic image particles
@@ -34,10 +35,9 @@ class Terms:
 
     def names(self):
         """The active terms, in a fixed order (what the test and the metadata show)."""
-        flags = ("continuity", "momentum", "energy", "artificial_viscosity",
-                 "background_pressure", "gradient_correction")
+        flags = ("artificial_viscosity", "background_pressure", "gradient_correction")
         walls = self.wall.term_names() if self.wall is not None else ()
-        return (tuple(f for f in flags if getattr(self, f)) + walls
+        return (ALWAYS + tuple(f for f in flags if getattr(self, f)) + walls
                 + tuple(f for f in ("periodic", "moving_wall") if getattr(self, f)))
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from ....errors import ConfigError
-from ....kernels import support
+from ..kernels import support
 from ....settings import Option
 from .base import WallTreatment
 
