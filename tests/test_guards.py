@@ -149,3 +149,21 @@ def test_kwave_guard_stops_an_injected_instability(inject, tmp_path, monkeypatch
         with np.load(tmp_path / entry["file"]) as z:
             assert np.all(np.isfinite(z["p"])) and np.all(np.isfinite(z["v"]))
     assert (tmp_path / "probes.csv").exists() and (tmp_path / "diagnostics.csv").exists()
+
+
+def test_sph_runaway_particle_stops_with_the_guard_message(tmp_path):
+    """A particle thrown far outside the box within one step (a disordered lattice puts one past
+    a repulsive wall's plane, whose force there is huge but finite) ends the run through the
+    guard, naming the particle and its position, not in the cell sort's overflow."""
+    scene = pulse_box(2, [2e-4], 2e-4)
+    st = resolve("sph", [("test", {"spacing": DX, "h": 1.3 * DX, "boundary": "repulsive",
+                                   "disorder": 0.3, "relax_steps": 5,
+                                   "background_pressure": True})])
+    with pytest.raises(UnstableRunError) as err:
+        sph.run(scene, st, out_dir=tmp_path)
+    msg = str(err.value)
+    assert "step 1 " in msg and "escaped through a x wall" in msg, msg
+    x_out = float(msg.split("(x = [")[1].split(",")[0])
+    assert x_out < -L     # more than a box length outside: no list could hold it
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    assert meta["status"] == "unstable" and meta["message"] == msg

@@ -13,8 +13,9 @@ import time
 import numpy as np
 import pandas as pd
 
-from ...errors import ConfigError, UnstableRunError
+from ...errors import ConfigError
 from ...result import Result, RunWriter, Snapshot
+from ..common import line_samples, plan_steps, progress_bar, raise_unstable, whole_cells
 from .boundary import treatment
 from .boundary.planes import wall_positions
 from .integrate import drift, kick, max_displacement, predict
@@ -46,11 +47,8 @@ def check(scene, settings):
     """Reject settings the solver cannot run well, naming the key and the allowed range."""
     src = scene.source
     s, h, kern = settings["spacing"], settings["h"], settings["kernel"]
-    for a, L in enumerate(scene.length):
-        n = L / s
-        if abs(n - round(n)) > 1e-6 * n or round(n) < 1:
-            raise ConfigError(src, "sph.spacing", s, f"must divide the domain length "
-                              f"{L} m along {'xyz'[a]} into a whole number of particles")
+    whole_cells(scene.length, s, "sph.spacing", src, min_cells=1, rel_tol=1e-6,
+                unit="particles")
     lo = MIN_SUPPORT_OVER_S / support(kern)
     if not lo <= h / s <= H_OVER_S_MAX:
         raise ConfigError(src, "sph.h", h, f"h / spacing = {h / s:.4g} is outside the sensible "
@@ -82,7 +80,8 @@ def check(scene, settings):
 
 
 class _NotFinite(Exception):
-    """Positions went non-finite between two guard checks."""
+    """Positions went non-finite, or ran far outside the domain, between two guard checks (a
+    cell sort of such positions overflows its cell count)."""
 
 
 class ParticleSystem:
@@ -179,7 +178,8 @@ class ParticleSystem:
         more than the skin: each end moved at most half of it (ghosts also by twice a wall's
         shift)."""
         moved = max_displacement(x, self.x_built)
-        if not math.isfinite(moved):
+        # a periodic wrap moves a particle by one box length; nothing real moves farther
+        if not math.isfinite(moved) or moved > 2.0 * max(self.scene.length) + self.radius:
             raise _NotFinite()
         shift = float(np.max(np.abs(wpos - self.walls_built)))
         return moved + 2.0 * shift < 0.5 * self.skin * self.radius
@@ -219,10 +219,7 @@ def _snapshot(sysm, t, x, v, rho, u):
     p = sysm.pressure(rho, u) - sysm.p0
     extra = {"rho": rho.copy(), "u": u.copy(), "kind": sysm.parts.kind.copy(),
              "m": sysm.parts.m.copy()}
-    for k, line in enumerate(sysm.scene.lines):
-        pts = line.points()
-        extra[f"line{k}_x"] = pts
-        extra[f"line{k}_p"] = sysm.sample(pts, p, rho)
+    extra.update(line_samples(sysm.scene.lines, lambda pts: sysm.sample(pts, p, rho)))
     return Snapshot(t=t, x=x.copy(), p=p, v=v.copy(), extra=extra)
 
 
@@ -315,18 +312,6 @@ def warmup(scene, settings, n_particles=0):
     drift(x.copy(), v, 0.0, np.ones(len(x), dtype=np.bool_))
     max_displacement(x, x)
     return time.perf_counter() - t0
-
-
-def _schedule(scene, dt):
-    """Steps of equal length inside each interval between recorded times, hitting them exactly."""
-    stops = [t for t in scene.snapshots if t > 0] + [scene.t_end]
-    stops = sorted(set(stops))
-    out, t = [], 0.0
-    for stop in stops:
-        k = max(1, math.ceil((stop - t) / dt - 1e-9))
-        out.append((stop, k, (stop - t) / k))
-        t = stop
-    return out
 
 
 class _StepBuffers:
@@ -434,16 +419,15 @@ def run(scene, settings, out_dir=None, progress=False):
     ke_limit = _kinetic_energy_limit(sysm, rho, u, diag_rows[0]["kinetic_energy"])
     interval = settings["guard_interval"]
     steps = 0
-    schedule = _schedule(scene, dt)
-    total = sum(k for _, k, _ in schedule)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=total, desc=f"sph {scene.name}", unit="step", leave=False)
+    # equal steps inside each interval between recorded times (t = 0 is written above)
+    schedule = plan_steps([t for t in scene.snapshots if t > 0] + [scene.t_end], dt,
+                          rel_tol=0.0, abs_tol=1e-9)
+    total = sum(stop.steps for stop in schedule)
+    bar = progress_bar(progress, total, f"sph {scene.name}", leave=False)
     movable = ~sysm.fixed
     buf = _StepBuffers(v, rho, u)
     step = STEPS[settings["integrator"]]
-    for stop, k, h_dt in schedule:
+    for stop, k, h_dt, _, _ in schedule:
         for _ in range(k):
             t += h_dt
             new_rates = step(sysm, x, v, rho, u, rates, h_dt, t, movable, buf)
@@ -456,22 +440,19 @@ def run(scene, settings, out_dir=None, progress=False):
                 diag_rows.append(_diagnostics(sysm, t, x, v, rho, u))
                 why = _guard(sysm, steps, t, x, v, rho, u, ke_limit)
                 if broken and why is None:
-                    why = "non-finite positions or velocities"
+                    why = "non-finite or runaway positions or velocities"
                 if why is not None:
-                    msg = f"SPH run unstable at step {steps} (t = {t:.6g} s): {why}"
-                    result.probes = pd.DataFrame(probe_rows, columns=_probe_cols(probes))
-                    result.diagnostics = pd.DataFrame(diag_rows)
-                    result.cost = _cost(t_wall, compile_time, steps, sysm)
-                    writer.finish(result, status="unstable", message=msg)
-                    raise UnstableRunError(msg)
-            if bar is not None:
-                bar.update(1)
+                    raise_unstable(
+                        result, writer, f"SPH run unstable at step {steps} (t = {t:.6g} s): {why}",
+                        probes=pd.DataFrame(probe_rows, columns=_probe_cols(probes)),
+                        diagnostics=pd.DataFrame(diag_rows),
+                        cost=_cost(t_wall, compile_time, steps, sysm))
+            bar.update(1)
         t = stop   # exact, not accumulated
         if stop in scene.snapshots:
             snap = _snapshot(sysm, stop, x, v, rho, u)
             result.snapshots.append(snap), writer.snapshot(snap)
-    if bar is not None:
-        bar.close()
+    bar.close()
     result.probes = pd.DataFrame(probe_rows, columns=_probe_cols(probes))
     result.diagnostics = pd.DataFrame(diag_rows)
     result.cost = _cost(t_wall, compile_time, steps, sysm)
