@@ -20,14 +20,11 @@ coordinate along that axis), `width`, `amplitude` [Pa], `direction` = 1 or -1 (d
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from .config import Table
-from .errors import ConfigError
+from .toml_tables import Table, read_toml
 
 AXES = "xyz"
 WALL_TYPES = ("rigid", "piston", "periodic")
@@ -241,14 +238,7 @@ class Scene:
 
 def load_scene(path):
     """Read and validate a scene file; every problem raises ConfigError naming file and key."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(str(path), "<file>", str(path), "scene file does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(str(path), "<file>", str(path), f"not valid TOML: {exc}") from None
-    return scene_from_dict(data, str(path))
+    return scene_from_dict(read_toml(path, "scene file"), str(path))
 
 
 def scene_from_dict(data, source="<scene>"):

@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass
-from pathlib import Path
 
 from . import methods as registry
-from .config import Table
+from .toml_tables import Table, read_toml
 from .errors import ConfigError
 
 REQUIRED = object()
@@ -93,13 +92,7 @@ def resolve(method, layers=(), overrides=()):
 
 def load_settings_file(path):
     """A settings file holds one table per method: [sph], [fdtd] ...; returns {method: (src, dict)}."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(str(path), "<file>", str(path), "settings file does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(str(path), "<file>", str(path), f"not valid TOML: {exc}") from None
+    data = read_toml(path, "settings file")
     out = {}
     for method, table in data.items():
         if method not in registry.names() or not isinstance(table, dict):

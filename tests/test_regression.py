@@ -23,9 +23,8 @@ from pathlib import Path
 
 import pytest
 
-from sphbench.config import Table
+from sphbench.toml_tables import Table, read_toml
 from sphbench.errors import ConfigError
-from sphbench.study.load import read_toml
 from sphbench.study.run import run_study
 
 ROOT = Path(__file__).resolve().parents[1]

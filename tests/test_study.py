@@ -215,9 +215,7 @@ def test_code_version_covers_every_module_a_run_imports(tmp_path):
     reached = cache.reachable_modules(pkg, roots)
     exact_reaches = cache.reachable_modules(pkg, ["sphbench.methods.exact"])
     # the exact method's theory (e.g. the two-media solution) sits outside methods/
-    assert any(not m.startswith(("sphbench.methods", "sphbench.errors", "sphbench.result",
-                                 "sphbench.settings", "sphbench.config"))
-               and m != "sphbench" for m in exact_reaches)
+    assert "sphbench.exact.two_media" in exact_reaches and "sphbench.exact.modal" in exact_reaches
     for name, f in reached.items():
         text = f.read_text()
         f.write_text(text + "\n# edited\n")

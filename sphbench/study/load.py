@@ -37,14 +37,13 @@ from __future__ import annotations
 import copy
 import itertools
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .. import analyses, methods
-from ..config import Table
+from ..toml_tables import Table, read_toml
 from ..errors import ConfigError
 from ..scene import Scene, scene_from_dict
 from ..settings import resolve
@@ -102,17 +101,6 @@ class Study:
 
 def _short(v):
     return f"{v:g}" if isinstance(v, float) else str(v)
-
-
-def read_toml(path, what):
-    """The table of a TOML file; a missing or malformed file is one ConfigError."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(str(path), "<file>", str(path), f"{what} does not exist")
-    try:
-        return tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(str(path), "<file>", str(path), f"not valid TOML: {exc}") from None
 
 
 def read_head(path):

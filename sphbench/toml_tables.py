@@ -1,11 +1,26 @@
-"""Strict reading of nested TOML tables: typed keys, required keys, no unknown keys."""
+"""Strict reading of TOML files and their nested tables: typed keys, required keys, no unknown
+keys; every problem is one ConfigError naming the file and the key."""
 from __future__ import annotations
 
 import math
+import tomllib
+from pathlib import Path
 
 from .errors import ConfigError
 
 _MISSING = object()
+
+
+def read_toml(path, what):
+    """The table of a TOML file (`what` names the kind of file in the error); a missing or
+    malformed file is one ConfigError."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(str(path), "<file>", str(path), f"{what} does not exist")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), "<file>", str(path), f"not valid TOML: {exc}") from None
 
 
 class Table:
