@@ -12,7 +12,7 @@ import numba as nb
 import numpy as np
 
 from ..kernels import f_numpy, kernel_id, shape_f, sigma, support
-from ..pairs.cells import cell_sort
+from ..pairs.cells import CELL_DIV, cell_coords, cell_sort, stencil_row, stencil_size
 from ..particles import FIXED
 from .fixed_layers import FixedLayers
 from .planes import wall_positions
@@ -64,7 +64,7 @@ class Adami(FixedLayers):
 def _wall_sums(xs, vs, rhos, ps, fluid, wall, cc, cell_start, ncell, h, radius, sig, kid,
                reach):
     """For every (sorted) wall particle the fluid sums sum W, sum p W, sum rho r W,
-    sum v W over the fluid particles within radius (stencil as count_neighbours). Serial: a
+    sum v W over the fluid particles within radius (the cell stencil of pairs/cells.py). Serial: a
     threaded variant was measured slower (docs/sph-walls.md)."""
     n, dim = xs.shape
     sw = np.zeros(n)
@@ -73,50 +73,36 @@ def _wall_sums(xs, vs, rhos, ps, fluid, wall, cc, cell_start, ncell, h, radius, 
     svw = np.zeros((n, dim))
     r2max = radius * radius
     norm = sig / h ** dim
-    ry = reach if dim >= 2 else 0
-    rz = reach if dim >= 3 else 0
     for i in range(n):
         if not wall[i]:
             continue
         cx, cy, cz = cc[i, 0], cc[i, 1], cc[i, 2]
-        for dz in range(-rz, rz + 1):
-            z = cz + dz
-            if z < 0 or z >= ncell[2]:
-                continue
-            for dy in range(-ry, ry + 1):
-                y = cy + dy
-                if y < 0 or y >= ncell[1]:
+        for k in range(stencil_size(reach, dim, False)):
+            j0, j1 = stencil_row(k, i, cx, cy, cz, ncell, cell_start, reach, dim, False)
+            for j in range(j0, j1):
+                if not fluid[j]:
                     continue
-                row = ncell[0] * (y + ncell[1] * z)
-                j0 = cell_start[row + max(cx - reach, 0)]
-                j1 = cell_start[row + min(cx + reach, ncell[0] - 1) + 1]
-                for j in range(j0, j1):
-                    if not fluid[j]:
-                        continue
-                    r2 = 0.0
+                r2 = 0.0
+                for d in range(dim):
+                    t = xs[i, d] - xs[j, d]
+                    r2 += t * t
+                if r2 < r2max:
+                    w = norm * shape_f(kid, math.sqrt(r2) / h, dim)
+                    sw[i] += w
+                    spw[i] += ps[j] * w
                     for d in range(dim):
-                        t = xs[i, d] - xs[j, d]
-                        r2 += t * t
-                    if r2 < r2max:
-                        w = norm * shape_f(kid, math.sqrt(r2) / h, dim)
-                        sw[i] += w
-                        spw[i] += ps[j] * w
-                        for d in range(dim):
-                            srw[i, d] += rhos[j] * (xs[i, d] - xs[j, d]) * w
-                            svw[i, d] += vs[j, d] * w
+                        srw[i, d] += rhos[j] * (xs[i, d] - xs[j, d]) * w
+                        svw[i, d] += vs[j, d] * w
     return sw, spw, srw, svw
 
 
 def wall_sums(x, v, rho, p, wall, h, kappa, sig, kid):
     """(sum W, sum p W, sum rho r W, sum v W) over the fluid (~wall) neighbours of each wall
     particle, in input order (zero rows for fluid particles), through cell lists."""
-    from ..pairs.cells import CELL_DIV
     x = np.ascontiguousarray(x, dtype=float)
     radius = kappa * h
     order, cell_start, ncell = cell_sort(x, radius / CELL_DIV, parallel=False)
-    lin = np.repeat(np.arange(int(ncell.prod())), np.diff(cell_start))
-    cc = np.stack([lin % ncell[0], (lin // ncell[0]) % ncell[1],
-                   lin // (ncell[0] * ncell[1])], axis=1)
+    cc = cell_coords(cell_start, ncell)
     ws = np.ascontiguousarray(wall[order], dtype=np.bool_)
     sums = _wall_sums(
         np.ascontiguousarray(x[order]), np.ascontiguousarray(v[order]),
