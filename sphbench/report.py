@@ -5,29 +5,20 @@ never holds a half-written file, even when a study is interrupted while reportin
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import pandas as pd
 
-from .result import atomic_write_text
+from .result import atomic_write, atomic_write_text
 
 DIGITS = 6   # significant digits of floats in Markdown tables (CSV keeps full precision)
 
 
 def _atomic(path, writer):
-    """Write through a temporary file in the same directory, then rename over `path`."""
+    """Atomic write that also creates the parent directory."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        writer(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_write(path, writer)
     return path
 
 

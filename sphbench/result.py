@@ -69,7 +69,9 @@ def versions():
             "numpy": np.__version__, "numba": numba.__version__, "scipy": scipy.__version__}
 
 
-def _atomic_write(path, writer):
+def atomic_write(path, writer):
+    """Write through `writer(tmp)` to a temporary file in the same directory, then rename it
+    over `path`: a reader never sees a half-written file."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
@@ -85,7 +87,7 @@ def atomic_write_text(path, text):
     def w(tmp):
         with open(tmp, "w") as f:
             f.write(text)
-    _atomic_write(path, w)
+    atomic_write(path, w)
 
 
 def json_default(obj):
@@ -126,7 +128,7 @@ class RunWriter:
             def w(tmp):
                 with open(tmp, "wb") as f:
                     np.savez(f, **snap.arrays())
-            _atomic_write(name, w)
+            atomic_write(name, w)
         self.count += 1
 
     def finish(self, result: Result, status="ok", message=""):
@@ -135,7 +137,7 @@ class RunWriter:
         for attr, fname in (("probes", "probes.csv"), ("diagnostics", "diagnostics.csv")):
             df = getattr(result, attr)
             if df is not None:
-                _atomic_write(self.dir / fname, lambda tmp, df=df: df.to_csv(tmp, index=False))
+                atomic_write(self.dir / fname, lambda tmp, df=df: df.to_csv(tmp, index=False))
         meta = {
             "method": result.method, "scene": result.scene, "settings": result.settings,
             "cost": result.cost, "status": status, "message": message,
