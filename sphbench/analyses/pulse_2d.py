@@ -6,7 +6,8 @@ interpolation over its particles (fluid and fixed), grid methods by cubic interp
 their own grid (`sphbench.sampling`) — and compared there with the exact cosine-mode series
 (`sphbench.exact.modal`), at every snapshot. The effective wave speed of a method is the
 speed c' for which the exact solution best matches (least squares) the method's field at the
-last snapshot: what the paper did by hand when it ran its FDTD at 388 m/s.
+last snapshot (after the reflection: it mixes speed and wall position; the speed itself is
+measured before any reflection by analyses/pulse_2d_speed.py).
 
 Each series names its `family` in the study file (e.g. `sph-bg`): one family is one method with
 one set of settings, refined over the resolutions.
@@ -230,15 +231,17 @@ def _sph_paper_lines(table, scene):
     r = g.iloc[0]
     errs = ", ".join(f"{r[f'rel_l2@{_tag(t)}']:.3f} at {t * 1e3:.3f} ms" for t in scene.snapshots)
     claim = paper_claims()["pulse-sph-fast"]
-    verdict = ("agrees" if abs(r.wave_speed_rel_error - PAPER_SPEED_ERROR) < 0.005
-               else "does not agree")
     return [f"- SPH at the paper's settings (h/s = {r.h_over_s:.3f}, cubic spline, full "
             f"pressure, 3 fixed rows, dt = 5e-7 s): relative L2 error {errs}; wall time "
             f"{r.wall_time_s:.3g} s for {int(r.steps)} steps ({int(r.dof)} particles).",
-            f"- Its effective wave speed is {r.wave_speed_m_s:.1f} m/s, "
-            f"{r.wave_speed_rel_error:+.2%} against c = {scene.medium.c:.2f} m/s. The paper "
-            f"(§{claim['section']}) says: {claim['text']}. Measured {r.wave_speed_rel_error:+.2%}"
-            f" vs claimed +{PAPER_SPEED_ERROR:.2%}: the claim {verdict} (within 0.5 points).",
+            f"- The c' whose exact solution best fits its field at the last snapshot is "
+            f"{r.wave_speed_m_s:.1f} m/s ({r.wave_speed_rel_error:+.2%} against c = "
+            f"{scene.medium.c:.2f} m/s). That snapshot comes after the reflection, where the "
+            "fitted speed and the position of the reflecting wall trade off almost one for one, "
+            "so it is no measure of the speed. The paper "
+            f"(§{claim['section']}) says: {claim['text']} (+{PAPER_SPEED_ERROR:.2%}); the "
+            "verdict, from two estimators before any reflection, is in "
+            "[pulse-2d-speed](../pulse-2d-speed/report.md).",
             "- The others at the same resolution (1.875 mm), relative L2 error at "
             f"{scene.snapshots[-1] * 1e3:.1f} ms and wall time: " + "; ".join(
                 f"{o.series} {o[f'rel_l2@{_tag(scene.snapshots[-1])}']:.3g} in "

@@ -1,0 +1,196 @@
+"""Paper §3.1: the speed at which each method carries the 2-D pulse, before any reflection.
+
+Two independent estimators (`_wave_speed`, docs/wave-speed.md), each against the exact mode
+series run at a trial speed c', on the unreflected part of the field only: a field fit with a
+free amplitude per snapshot (all directions, and the sectors around the lattice axes and the
+diagonals), and the peak radius along the x axis and along the diagonal against time. They
+must agree to `_wave_speed.AGREEMENT`; the verdict on the paper's claim needs both.
+"""
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .. import exact  # noqa: E402
+from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
+from ..sampling import sample_pressure  # noqa: E402
+from . import _wave_speed as W  # noqa: E402
+from ._claims import paper_claims, verdict  # noqa: E402
+from .pulse_2d import common_grid  # noqa: E402
+
+CLAIM = "pulse-sph-fast"       # references/hahn-negrut-2010-claims.toml: value, tolerance, measures
+PAPER_FAMILY, PAPER_SPACING = "sph", 1.875e-3
+
+
+def _tag(t):
+    return f"{t * 1e3:.3f}ms"
+
+
+def _field_fit(scene, result, pts, masks):
+    """c' of the joint field fit over the given point masks (one per snapshot), or nan."""
+    times = [t for t, m in zip(scene.snapshots, masks) if m.sum() > 0]
+    masks = [m for m in masks if m.sum() > 0]
+    if not times:
+        return math.nan, []
+    fields = [sample_pressure(result, result.snapshot_at(t), pts[m], scene)
+              for t, m in zip(times, masks)]
+    return W.fit_field_speed(fields, lambda k, cp: exact.pressure(scene, pts[masks[k]],
+                                                                  times[k], c=cp),
+                             scene.medium.c)
+
+
+def _front(scene, result, direction):
+    """(c' of the front estimator, [(t, r_peak)]) along one ray."""
+    c = scene.medium.c
+    times = W.front_times(scene, scene.snapshots, c)
+    rays = {t: W.ray_points(scene, direction, t, c) for t in times}
+    r_num = [W.peak_radius(rays[t][1], sample_pressure(result, result.snapshot_at(t),
+                                                      rays[t][0], scene)) for t in times]
+
+    def exact_radius(t, cp):
+        return W.peak_radius(rays[t][1], exact.pressure(scene, rays[t][0], t, c=cp))
+    return W.front_speed(times, r_num, exact_radius, c), list(zip(times, r_num))
+
+
+def case_metrics(case, result, study):
+    scene = case.scene
+    c = scene.medium.c
+    _, pts = common_grid(scene)
+    masks = [W.unreflected(scene, pts, t, c) for t in scene.snapshots]
+    st = case.settings
+    out = {"family": case.family, "resolution_m": st.get("spacing") or st.get("dx"),
+           "h_over_s": st["h"] / st["spacing"] if case.method == "sph" else math.nan}
+    cp, amps = _field_fit(scene, result, pts, masks)
+    out["field_speed_rel"] = cp / c - 1.0
+    out["field_amplitude"] = float(np.mean(amps)) if amps else math.nan
+    for name, n in W.DIRECTIONS.items():
+        sect = W.sector(scene, pts, n)
+        cp_dir, _ = _field_fit(scene, result, pts, [m & sect for m in masks])
+        out[f"field_speed_rel_{name}"] = cp_dir / c - 1.0
+        cp_front, peaks = _front(scene, result, n)
+        out[f"front_speed_rel_{name}"] = cp_front / c - 1.0
+        out[f"agree_{name}"] = W.agree(cp_dir, cp_front, c)
+        for t, r in peaks:
+            out[f"peak_radius_mm_{name}@{_tag(t)}"] = r * 1e3
+    for t, m in zip(scene.snapshots, masks):    # each snapshot on its own (all directions)
+        if m.sum() > 0:
+            one = [m if s == t else np.zeros_like(m) for s in scene.snapshots]
+            out[f"field_speed_rel@{_tag(t)}"] = _field_fit(scene, result, pts, one)[0] / c - 1.0
+    return out
+
+
+# ---------------------------------------------------------------- tables and verdict
+SPEED_COLUMNS = ["field_speed_rel", "field_speed_rel_x", "front_speed_rel_x", "agree_x",
+                 "field_speed_rel_diagonal", "front_speed_rel_diagonal", "agree_diagonal"]
+
+
+def speed_table(table):
+    ok = table[table.status == "ok"]
+    cols = ["series", "family", "method", "resolution_m", "h_over_s", *SPEED_COLUMNS,
+            "field_amplitude", "wall_time_s"]
+    return ok[[c for c in cols if c in ok.columns]].reset_index(drop=True)
+
+
+def snapshot_table(table, scene):
+    rows = []
+    for _, r in table[table.status == "ok"].iterrows():
+        for t in scene.snapshots:
+            row = {"series": r.series, "t_ms": t * 1e3,
+                   "field_speed_rel": r.get(f"field_speed_rel@{_tag(t)}", math.nan)}
+            for name in W.DIRECTIONS:
+                row[f"peak_radius_mm_{name}"] = r.get(f"peak_radius_mm_{name}@{_tag(t)}",
+                                                      math.nan)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def claim_verdict(table):
+    """(verdict, lines) on the paper's +2.92 % for SPH at its settings: per direction from the
+    field fit and the front estimator; one verdict only where both directions give it."""
+    g = table[(table.family == PAPER_FAMILY) & (table.status == "ok")
+              & np.isclose(table.resolution_m.astype(float), PAPER_SPACING)]
+    if g.empty:
+        return "inconclusive", ["- SPH at the paper's settings did not finish."]
+    r = g.iloc[0]
+    claim = paper_claims()[CLAIM]
+    per_dir, lines = {}, []
+    for name in W.DIRECTIONS:
+        v, text = verdict({"field fit": r[f"field_speed_rel_{name}"],
+                           "front": r[f"front_speed_rel_{name}"]},
+                          claim["value"], claim["tolerance"], W.AGREEMENT)
+        per_dir[name] = v
+        lines.append(f"- along the {name}: **{v}** ({text})")
+    overall = per_dir["x"] if len(set(per_dir.values())) == 1 else "inconclusive"
+    return overall, lines
+
+
+def figure_peaks(table, scene, out_dir):
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    c = scene.medium.c
+    ok = table[table.status == "ok"]
+    for ax, name in zip(axes, W.DIRECTIONS):
+        for _, r in ok.iterrows():
+            ts = [t for t in scene.snapshots if f"peak_radius_mm_{name}@{_tag(t)}" in r
+                  and math.isfinite(r[f"peak_radius_mm_{name}@{_tag(t)}"])]
+            if not ts:
+                continue
+            rad = [r[f"peak_radius_mm_{name}@{_tag(t)}"] for t in ts]
+            ax.plot(np.array(ts) * 1e3, np.array(rad) - c * np.array(ts) * 1e3, "o-",
+                    label=r.series, ms=3)
+        ax.set_xlabel("time t [ms]")
+        ax.set_title(f"peak of |p| along the {name}")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(f"peak radius - c t [mm] (c = {c:.2f} m/s)")
+    axes[1].legend(fontsize=7)
+    fig.suptitle("Pulse front against the exact speed, before any reflection")
+    fig.tight_layout()
+    save_figure(fig, out_dir / "peak_radius.png")
+
+
+def report(study, table, results, out_dir):
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scene = study.scene
+    speeds = speed_table(table)
+    write_table(speeds, out_dir / "speeds")
+    write_table(snapshot_table(table, scene), out_dir / "snapshots")
+    figure_peaks(table, scene, out_dir)
+    overall, vlines = claim_verdict(table)
+    claim = paper_claims()[CLAIM]
+    times = W.front_times(scene, scene.snapshots, scene.medium.c)
+    lines = [
+        f"# {study.name}: how fast each method carries the 2-D pulse (Hahn & Negrut 2010, "
+        "§3.1)", "",
+        f"Scene `{study.scene_path.name}`: {scene.description}; snapshots at "
+        f"{', '.join(f'{t * 1e3:.2f}' for t in scene.snapshots)} ms, c = "
+        f"{scene.medium.c:.3f} m/s.", "",
+        "**Estimators** (docs/wave-speed.md). Both compare a method with the exact mode series "
+        "run at a trial speed c', only on points no wall reflection can have reached "
+        f"(farther than c t + {W.REFLECTION_MARGIN} pulse widths from every image of the pulse "
+        "centre), so the wall's position plays no part. *Field fit*: the c' minimising "
+        "sum_k min_a ||p_k - a p_exact(c', t_k)||^2 over all snapshots, with a free amplitude "
+        "per snapshot, on the 94 x 94 common points (all of them, and the sectors of +-22.5 "
+        "degrees around the lattice axes and the diagonals). *Front*: the radius of the peak "
+        "of |p| along the ray from the pulse centre along x and along the diagonal (parabola "
+        f"through the largest sample), at {', '.join(f'{t * 1e3:.2f}' for t in times)} ms; "
+        "the c' whose exact solution, sampled the same way, moves its peak the same way up to "
+        f"a constant offset. The two agree when they differ by <= {W.AGREEMENT:.1%} of c.", "",
+        "## The paper's claim", "",
+        f"The paper (§{claim['section']}) says: {claim['text']}. SPH at its settings (cubic "
+        "spline, h/s = 4/3, full pressure, 3 fixed rows, s = 1.875 mm), claimed "
+        f"{claim['value']:+.2%} within {claim['tolerance']:.1%}: **{overall}**. Measures: "
+        + "; ".join(claim["measures"]) + ".", "",
+        *vlines, "",
+        "## Every method", "",
+        "Speeds relative to c (c'/c - 1); field_amplitude is the mean fitted amplitude a.", "",
+        markdown_table(speeds) if not speeds.empty else "(no finished cases)", "",
+        "![peak radius](peak_radius.png)", "",
+        "Each snapshot on its own and the peak radii: [snapshots.md](snapshots.md).", "",
+    ]
+    lines += failed_cases_lines(table)
+    write_text(out_dir / "report.md", "\n".join(lines))
