@@ -9,7 +9,11 @@ import pytest
 
 from sphbench import metrics as M
 from sphbench.methods.sph import kernels
+from sphbench.methods.sph.solver import ParticleSystem
 from sphbench.methods.sph.theory import dispersion as D
+from sphbench.methods.sph.theory.spectrum import rest_jacobian
+from sphbench.scene import scene_from_dict
+from sphbench.settings import resolve
 
 KERNELS = ("cubic_spline", "wendland_c2", "quintic_spline")
 MED = D.PAPER_MEDIUM                      # p0 = 101320 Pa, rho0 = 1, gamma = 1.4
@@ -304,3 +308,150 @@ def test_eq18_and_front_speed_abrupt_step(kernel, hs, form):
     # Half-level crossing: lags c_f t by the dispersive spread of the front (0.5 - 2.3 %).
     c_half = M.front_speed(x[real], p[real], t_end, level=0.5 * p_pred, x0=0.0)
     assert 0.97 * c_f < c_half < c_f
+
+
+# ---------------------------------------------------------------- square and cubic lattices
+@pytest.mark.parametrize("form", D.FORMULATIONS)
+def test_nd_relation_at_dim_1_is_the_1d_relation(form):
+    ks = np.linspace(0.0, np.pi, 13)
+    for name in KERNELS:
+        for hs in (1.0, 4 / 3, 1.7, 2.45):
+            w2 = D.omega_squared_nd(name, hs, ks[:, None], 1, form, MED, spacing=1e-3)[:, 0]
+            np.testing.assert_allclose(w2, D.omega_squared(name, hs, ks, form, MED, 1e-3),
+                                       rtol=1e-12, atol=1e-12 * np.abs(w2).max())
+            assert D.long_wave_speed_nd(name, hs, 1, None, form, MED) == pytest.approx(
+                D.long_wave_speed(name, hs, form, MED), rel=1e-13)
+            k = ks[1:]
+            np.testing.assert_allclose(D.phase_speed_nd(name, hs, k, 1, (1.0,), form, MED),
+                                       D.phase_speed(name, hs, k, form, MED), rtol=1e-12,
+                                       atol=1e-7 * C)     # k s = pi: neutral, round-off
+            np.testing.assert_allclose(D.group_speed_nd(name, hs, k[:-1], 1, None, form, MED),
+                                       D.group_speed(name, hs, k[:-1], form, MED), rtol=1e-10)
+
+
+def test_nd_lattice_axis_differs_from_1d():
+    # A plane wave along x on the square lattice is not the 1-D problem: every particle also
+    # couples to its off-axis neighbours, and the 2-D kernel summed over a lattice column is
+    # not the 1-D kernel, so a1 (and a2) carry other sampling errors (cubic h/s = 4/3:
+    # background-subtracted long waves +1.49 % in 2-D, +1.95 % in 1-D).
+    for form in D.FORMULATIONS:
+        c1 = D.long_wave_speed("cubic_spline", 4 / 3, form, MED)
+        c2 = D.long_wave_speed_nd("cubic_spline", 4 / 3, 2, (1, 0), form, MED)
+        assert abs(c2 / c1 - 1) > 4e-3, form
+    bg = D.long_wave_speed_nd("cubic_spline", 4 / 3, 2, (1, 0), "background-subtracted", MED)
+    assert bg / C - 1 == pytest.approx(0.014856, abs=1e-6)
+
+
+@pytest.mark.parametrize("dim", (2, 3))
+def test_nd_long_waves_and_group_speed(dim):
+    diag = np.ones(dim)
+    for name in KERNELS:
+        for hs in (1.0, 4 / 3, 2.0):
+            for form in D.FORMULATIONS:
+                for n in (np.eye(dim)[0], diag, np.arange(1, dim + 1)):
+                    cl = D.long_wave_speed_nd(name, hs, dim, n, form, MED)
+                    assert D.phase_speed_nd(name, hs, 1e-4, dim, n, form, MED) == \
+                        pytest.approx(cl, rel=1e-7)
+                    k, dk = np.array([0.3, 1.1, 2.0]), 1e-6
+                    w = lambda k: D.phase_speed_nd(name, hs, k, dim, n, form, MED) * k
+                    fd = (w(k + dk) - w(k - dk)) / (2 * dk)
+                    ok = np.isfinite(fd)
+                    np.testing.assert_allclose(D.group_speed_nd(name, hs, k, dim, n, form,
+                                                                MED)[ok], fd[ok], rtol=1e-6)
+            # background subtraction: long waves isotropic at a1 c (cubic symmetry of the
+            # second moment), a1 the dim-D lattice sum
+            bg = [D.long_wave_speed_nd(name, hs, dim, n, "background-subtracted", MED)
+                  for n in (np.eye(dim)[0], diag)]
+            assert bg[0] == pytest.approx(bg[1], rel=1e-12)
+    # cubic spline at h = s: the dim-D moments are not exact as in 1-D (a different sum)
+    assert D.long_wave_speed_nd("cubic_spline", 2.0, dim, None, "background-subtracted",
+                                MED) != pytest.approx(C, rel=1e-6)
+
+
+def test_nd_continuum_limit():
+    # large h/s: the lattice sums approach the integrals, omega -> c |k| in every direction
+    for form in D.FORMULATIONS:
+        for n in ((1, 0), (1, 1), (2, 1)):
+            cl = D.long_wave_speed_nd("quintic_spline", 6.0, 2, n, form, MED)
+            assert cl == pytest.approx(C, rel=2e-3), (form, n)
+
+
+def periodic_box(n_side, s, dim=2):
+    walls = {f"{a}_{e}": "periodic" for a in "xyz"[:dim] for e in ("lower", "upper")}
+    return scene_from_dict({
+        "scene": {"name": "box", "dim": dim},
+        "domain": {"lower": [0.0] * dim, "upper": [n_side * s] * dim},
+        "medium": {"gamma": MED.gamma, "rho0": MED.rho0, "u0": MED.u0},
+        "initial": {"profile": "rest"}, "walls": walls, "time": {"end": 1e-6},
+        "record": {"snapshots": [1e-6]}}, "box.toml")
+
+
+def solver_dynamical_matrix(J, x, k):
+    """The linearised solver's dim x dim matrix at wave vector k [1/m]: J (rates of x, v, rho,
+    u about rest, `spectrum.rest_jacobian`) projected on the Fourier mode e^{i k.x_p} of each
+    field, then rho and u eliminated (drho = G xi, du = H xi when they start from rest, as in
+    the derivation): omega^2 xi = -(A_x + A_rho G + A_u H) xi. Also returns the residual of
+    the projection (zero when J commutes with the lattice translations)."""
+    n, dim = x.shape
+    phase = np.exp(1j * x @ k) / np.sqrt(n)
+    U = np.zeros((J.shape[0], 2 * dim + 2), complex)
+    for a in range(dim):
+        U[a:n * dim:dim, a] = phase
+        U[n * dim + a:2 * n * dim:dim, dim + a] = phase
+    U[2 * n * dim:2 * n * dim + n, 2 * dim] = phase
+    U[2 * n * dim + n:, 2 * dim + 1] = phase
+    Jk = U.conj().T @ J @ U
+    residual = np.abs(J @ U - U @ Jk).max() / np.abs(J).max()
+    acc = Jk[dim:2 * dim]
+    D_k = -(acc[:, :dim] + np.outer(acc[:, 2 * dim], Jk[2 * dim, dim:2 * dim])
+            + np.outer(acc[:, 2 * dim + 1], Jk[2 * dim + 1, dim:2 * dim]))
+    return D_k, residual
+
+
+@pytest.mark.parametrize("hs", (4 / 3, 1.2))
+@pytest.mark.parametrize("form", D.FORMULATIONS)
+def test_nd_relation_matches_the_linearised_solver_on_a_periodic_square(hs, form):
+    """The compiled solver's rates, linearised about a periodic 8 x 8 lattice (no fitting):
+    its matrix at each discrete wave vector along x, the diagonal and (1, 2) equals D(k) / s^2
+    (observed to ~3e-9 of its norm), hence the same omega^2 for every branch -- including
+    the full formulation's negative (unstable) transverse ones on the diagonal at h/s = 4/3."""
+    n_side, s = 8, 1e-3
+    sc = periodic_box(n_side, s)
+    st = resolve("sph", [("t", {"spacing": s, "h": hs * s,
+                                "background_pressure": form != "full"})])
+    J = rest_jacobian(sc, st)
+    x = ParticleSystem(sc, dict(st, dt_used=float("nan"))).parts.x
+    waves = [(1, 0), (2, 0), (3, 0), (4, 0), (1, 1), (2, 2), (3, 3), (4, 4), (1, 2)]
+    ks = 2 * np.pi * np.array(waves, float) / (n_side * s)
+    want = D.omega_squared_nd("cubic_spline", hs, ks * s, 2, form, MED, spacing=s)
+    scale = np.abs(want).max()
+    for k, w2 in zip(ks, want):
+        D_k, residual = solver_dynamical_matrix(J, x, k)
+        assert residual < 1e-8
+        want_matrix = D.dynamical_matrix("cubic_spline", hs, k * s, 2, form, MED) / s**2
+        np.testing.assert_allclose(D_k, want_matrix, rtol=0, atol=1e-7 * scale)
+        got = np.linalg.eigvalsh(0.5 * (D_k + D_k.conj().T))
+        np.testing.assert_allclose(got, np.sort(w2), rtol=1e-6, atol=1e-7 * scale)
+    if form == "full" and hs == 4 / 3:
+        assert want[5, 1] < 0 and want[6, 1] < 0       # (2, 2), (3, 3): transverse unstable
+
+
+@pytest.mark.parametrize("form", D.FORMULATIONS)
+def test_nd_relation_matches_the_linearised_solver_on_a_periodic_cube(form):
+    """As the square, on a periodic 6 x 6 x 6 lattice (cubic spline, h/s = 1.2), along the
+    axis and the face and body diagonals."""
+    n_side, s, hs = 6, 1e-3, 1.2
+    sc = periodic_box(n_side, s, dim=3)
+    st = resolve("sph", [("t", {"spacing": s, "h": hs * s,
+                                "background_pressure": form != "full"})])
+    J = rest_jacobian(sc, st)
+    x = ParticleSystem(sc, dict(st, dt_used=float("nan"))).parts.x
+    waves = [(1, 0, 0), (3, 0, 0), (1, 1, 0), (2, 2, 0), (1, 1, 1), (2, 2, 2), (1, 2, 0)]
+    ks = 2 * np.pi * np.array(waves, float) / (n_side * s)
+    want = D.omega_squared_nd("cubic_spline", hs, ks * s, 3, form, MED, spacing=s)
+    scale = np.abs(want).max()
+    for k, w2 in zip(ks, want):
+        D_k, residual = solver_dynamical_matrix(J, x, k)
+        assert residual < 1e-8
+        got = np.linalg.eigvalsh(0.5 * (D_k + D_k.conj().T))
+        np.testing.assert_allclose(got, np.sort(w2), rtol=1e-6, atol=1e-7 * scale)
