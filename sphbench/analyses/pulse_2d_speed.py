@@ -18,6 +18,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .. import exact  # noqa: E402
+from ..methods import fdtd_dispersion  # noqa: E402
+from ..methods.sph.theory import dispersion  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 from ..sampling import sample_pressure  # noqa: E402
 from . import _wave_speed as W  # noqa: E402
@@ -28,20 +30,57 @@ CLAIM = "pulse-sph-fast"       # references/hahn-negrut-2010-claims.toml: value,
 PAPER_FAMILY, PAPER_SPACING = "sph", 1.875e-3
 
 
+def peak_wavenumber(scene):
+    """|k| [1/m] where the pressure pulse's spectrum peaks: p starts at zero with
+    p_t = -rho c^2 div v, and for a Gaussian velocity exp(-(r/w)^2) |FT div v| is
+    proportional to |k| exp(-k^2 w^2 / 4), largest at k = sqrt(2) / w in every direction."""
+    return math.sqrt(2.0) / W.pulse_geometry(scene)[1]
+
+
+def predictions(case, scene):
+    """The linear dispersion relation's speeds for this case (c'/c - 1), per direction: the
+    long-wave limit and the phase and group speeds at the pulse's spectral peak (SPH lattice,
+    `methods/sph/theory/dispersion.py`; FDTD's von Neumann relation,
+    `methods/fdtd_dispersion.py`); nan for methods without one here."""
+    c, k = scene.medium.c, peak_wavenumber(scene)
+    out = {}
+    st = case.settings
+    for name, n in W.DIRECTIONS.items():
+        long = phase = group = math.nan
+        if case.method == "sph" and not st.get("gradient_correction"):
+            hs, s = st["h"] / st["spacing"], st["spacing"]
+            form = "background-subtracted" if st["background_pressure"] else "full"
+            args = dict(dim=scene.dim, direction=n, formulation=form, medium=scene.medium)
+            long = dispersion.long_wave_speed_nd(st["kernel"], hs, **args) / c - 1.0
+            phase = dispersion.phase_speed_nd(st["kernel"], hs, k * s, **args) / c - 1.0
+            group = dispersion.group_speed_nd(st["kernel"], hs, k * s, **args) / c - 1.0
+        elif case.method == "fdtd":
+            cm = st.get("c") or c
+            dt = st.get("dt") or fdtd_dispersion.default_dt(scene.dim, st["dx"], cm)
+            long = cm / c - 1.0
+            phase = fdtd_dispersion.phase_speed(k, n, st["dx"], dt, cm) / c - 1.0
+        elif case.method in ("kwave", "exact"):     # exact in time and space for this case
+            long = phase = group = 0.0
+        out[f"predicted_long_wave_rel_{name}"] = long
+        out[f"predicted_phase_rel_{name}"] = phase
+        out[f"predicted_group_rel_{name}"] = group
+    return out
+
+
 def _tag(t):
     return f"{t * 1e3:.3f}ms"
 
 
-def _field_fit(scene, result, pts, masks):
-    """c' of the joint field fit over the given point masks (one per snapshot), or nan."""
-    times = [t for t, m in zip(scene.snapshots, masks) if m.sum() > 0]
-    masks = [m for m in masks if m.sum() > 0]
-    if not times:
+def _field_fit(scene, fields, pts, masks):
+    """c' (and amplitudes) of the joint field fit over the snapshots' fields (sampled once on
+    all common points) restricted to the given point masks, one per snapshot; nan if none."""
+    use = [k for k, m in enumerate(masks) if m.sum() > 0]
+    if not use:
         return math.nan, []
-    fields = [sample_pressure(result, result.snapshot_at(t), pts[m], scene)
-              for t, m in zip(times, masks)]
-    return W.fit_field_speed(fields, lambda k, cp: exact.pressure(scene, pts[masks[k]],
-                                                                  times[k], c=cp),
+    times = [scene.snapshots[k] for k in use]
+    return W.fit_field_speed([fields[k][masks[k]] for k in use],
+                             lambda j, cp: exact.pressure(scene, pts[masks[use[j]]], times[j],
+                                                          c=cp),
                              scene.medium.c)
 
 
@@ -66,34 +105,44 @@ def case_metrics(case, result, study):
     st = case.settings
     out = {"family": case.family, "resolution_m": st.get("spacing") or st.get("dx"),
            "h_over_s": st["h"] / st["spacing"] if case.method == "sph" else math.nan}
-    cp, amps = _field_fit(scene, result, pts, masks)
+    out.update(predictions(case, scene))
+    fields = [sample_pressure(result, result.snapshot_at(t), pts, scene)
+              for t in scene.snapshots]
+    cp, amps = _field_fit(scene, fields, pts, masks)
     out["field_speed_rel"] = cp / c - 1.0
     out["field_amplitude"] = float(np.mean(amps)) if amps else math.nan
     for name, n in W.DIRECTIONS.items():
         sect = W.sector(scene, pts, n)
-        cp_dir, _ = _field_fit(scene, result, pts, [m & sect for m in masks])
+        cp_dir, _ = _field_fit(scene, fields, pts, [m & sect for m in masks])
         out[f"field_speed_rel_{name}"] = cp_dir / c - 1.0
         cp_front, peaks = _front(scene, result, n)
         out[f"front_speed_rel_{name}"] = cp_front / c - 1.0
         out[f"agree_{name}"] = W.agree(cp_dir, cp_front, c)
         for t, r in peaks:
             out[f"peak_radius_mm_{name}@{_tag(t)}"] = r * 1e3
-    for t, m in zip(scene.snapshots, masks):    # each snapshot on its own (all directions)
-        if m.sum() > 0:
-            one = [m if s == t else np.zeros_like(m) for s in scene.snapshots]
-            out[f"field_speed_rel@{_tag(t)}"] = _field_fit(scene, result, pts, one)[0] / c - 1.0
+    for k, t in enumerate(scene.snapshots):    # each snapshot on its own (all directions)
+        one = [m if j == k else np.zeros_like(m) for j, m in enumerate(masks)]
+        out[f"field_speed_rel@{_tag(t)}"] = _field_fit(scene, fields, pts, one)[0] / c - 1.0
     return out
 
 
 # ---------------------------------------------------------------- tables and verdict
 SPEED_COLUMNS = ["field_speed_rel", "field_speed_rel_x", "front_speed_rel_x", "agree_x",
                  "field_speed_rel_diagonal", "front_speed_rel_diagonal", "agree_diagonal"]
+PREDICTION_COLUMNS = [f"predicted_{q}_rel_{d}" for d in W.DIRECTIONS
+                      for q in ("long_wave", "phase", "group")]
 
 
 def speed_table(table):
     ok = table[table.status == "ok"]
     cols = ["series", "family", "method", "resolution_m", "h_over_s", *SPEED_COLUMNS,
             "field_amplitude", "wall_time_s"]
+    return ok[[c for c in cols if c in ok.columns]].reset_index(drop=True)
+
+
+def prediction_table(table):
+    ok = table[table.status == "ok"]
+    cols = ["series", *PREDICTION_COLUMNS]
     return ok[[c for c in cols if c in ok.columns]].reset_index(drop=True)
 
 
@@ -159,6 +208,8 @@ def report(study, table, results, out_dir):
     speeds = speed_table(table)
     write_table(speeds, out_dir / "speeds")
     write_table(snapshot_table(table, scene), out_dir / "snapshots")
+    pred = prediction_table(table)
+    write_table(pred, out_dir / "predictions")
     figure_peaks(table, scene, out_dir)
     overall, vlines = claim_verdict(table)
     claim = paper_claims()[CLAIM]
@@ -189,6 +240,13 @@ def report(study, table, results, out_dir):
         "## Every method", "",
         "Speeds relative to c (c'/c - 1); field_amplitude is the mean fitted amplitude a.", "",
         markdown_table(speeds) if not speeds.empty else "(no finished cases)", "",
+        "## What the dispersion relations predict", "",
+        "The same speeds from the linear dispersion relation of each discretisation, no run "
+        "involved: the long-wave limit, and the phase and group speeds at the pulse's spectral "
+        f"peak |k| = sqrt(2) / w = {peak_wavenumber(scene):.2f} 1/m (SPH: the 2-D lattice "
+        "relation, docs/sph-dispersion.md; FDTD: its von Neumann relation, docs/fdtd.md; "
+        "k-Wave and the exact series: none; py-pde: not derived here).", "",
+        markdown_table(pred) if not pred.empty else "(no finished cases)", "",
         "![peak radius](peak_radius.png)", "",
         "Each snapshot on its own and the peak radii: [snapshots.md](snapshots.md).", "",
     ]
