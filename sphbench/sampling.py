@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 from scipy.sparse.linalg import spsolve
-from scipy.spatial import cKDTree
 
-from .methods.sph.kernels import W, support
+from .methods.sph.kernels import Smoothing
+from .methods.sph.shepard import sample_candidates, shepard_sample
 
 
 def sample_pressure(result, snap, points, scene):
@@ -44,32 +44,23 @@ def _grid(x, p, points):
 def _shepard(result, snap, points, scene):
     from .methods.sph.boundary import treatment
     st = result.settings
-    kern, h = st["kernel"], st["h"]
-    dim = points.shape[1]
-    rho = snap.extra["rho"]
-    if "m" in snap.extra:
-        mass = snap.extra["m"]
-    else:   # runs written before masses were stored: uniform mass
-        m0 = st["mass"] if st.get("mass") is not None else scene.medium.rho0 * st["spacing"] ** dim
-        mass = np.full(len(rho), m0)
-    x, p = snap.x, snap.p
+    if "m" not in snap.extra:
+        raise ValueError("this SPH snapshot stores no particle masses (written by an older "
+                         "sphbench): run the case again to sample it")
+    sm = Smoothing.of(st["kernel"], points.shape[1], st["h"])
+    x = snap.x
+    src = np.arange(len(x))
     wall = treatment(scene, st)
     if wall.has_ghosts:
         fixed = snap.extra["kind"] != 0 if "kind" in snap.extra else None
-        gx, _, src = wall.ghosts(x, snap.v, support(kern) * h, snap.t, fixed)
+        gx, _, gsrc = wall.ghosts(x, snap.v, sm.radius, snap.t, fixed)
         x = np.concatenate([x, gx])
-        p = np.concatenate([p, p[src]])
-        rho = np.concatenate([rho, rho[src]])
-        mass = np.concatenate([mass, mass[src]])
-    tree = cKDTree(x)
-    radius = support(kern) * h
-    num = np.zeros(len(points))
-    den = np.zeros(len(points))
-    for k, nbrs in enumerate(tree.query_ball_point(points, radius)):
-        if nbrs:
-            nbrs = np.asarray(nbrs)
-            r = np.linalg.norm(x[nbrs] - points[k], axis=1)
-            w = mass[nbrs] / rho[nbrs] * W(kern, r, h, dim)
-            num[k], den[k] = np.dot(w, p[nbrs]), w.sum()
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / den, np.nan)
+        src = np.concatenate([src, gsrc])
+    x = np.ascontiguousarray(x, dtype=float)
+    points = np.ascontiguousarray(points, dtype=float)
+    cstart, cand = sample_candidates(points, x, sm.radius)
+    # the solver's probes use the same interpolator: the fields the run sampled while
+    # stepping and the ones sampled afterwards from its snapshots agree to rounding
+    return shepard_sample(points, x, src.astype(np.int64), cstart, cand,
+                          np.asarray(snap.extra["m"], float), np.asarray(snap.extra["rho"], float),
+                          np.asarray(snap.p, float), sm.h, sm.kappa, sm.sigma, sm.kid)

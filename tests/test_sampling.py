@@ -14,7 +14,7 @@ def _sph_snapshot(field, boundary="fixed_layers"):
     st = sph_settings(boundary=boundary, fixed_layers=2)
     parts = build_particles(scene, st, select_terms(scene, st))
     p = field(parts.x)
-    snap = Snapshot(0.0, parts.x, p, parts.v, {"rho": parts.rho})
+    snap = Snapshot(0.0, parts.x, p, parts.v, {"rho": parts.rho, "m": parts.m})
     return scene, Result("sph", scene.name, st, [snap]), snap
 
 
@@ -43,3 +43,21 @@ def test_grid_interpolation_is_exact_for_cubics():
     res = Result("fdtd", "grid", {}, [snap])
     pts = np.random.default_rng(2).uniform(0, 1, (100, 2))
     assert np.max(np.abs(sample_pressure(res, snap, pts, None) - f(pts))) < 1e-12
+
+
+@pytest.mark.parametrize("boundary", ["fixed_layers", "mirror"])
+def test_snapshot_sampling_equals_the_solvers_own_probes(boundary):
+    """Post-processing samples a snapshot with the interpolator the solver uses for its
+    probes: at the last step both see the same particles (ghosts included) and agree."""
+    from dataclasses import replace
+    from sphbench.methods import sph
+    scene = box_scene(2, "rigid", steps=40)
+    probes = [[0.008, 0.008], [0.0005, 0.012], [0.019, 0.0195]]
+    scene = replace(scene, probes=probes)
+    res = sph.run(scene, sph_settings(boundary=boundary, fixed_layers=3))
+    last = res.snapshots[-1]
+    assert last.t == pytest.approx(res.probes["t"].iloc[-1], rel=1e-12)
+    got = sample_pressure(res, last, np.array(probes), scene)
+    want = res.probes[["p0", "p1", "p2"]].iloc[-1].to_numpy()
+    assert np.all(np.isfinite(want)) and np.abs(want).max() > 1.0
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())

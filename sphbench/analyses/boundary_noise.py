@@ -93,8 +93,11 @@ def figure_plane(scene, table, results, out_path):
     ok = table[(table.status == "ok") & (table.method != "exact")]
     plateau = scene.medium.impedance * scene.pistons[0].v0
     nrow, ncol = len(ok), len(scene.snapshots)
+    # the same limits on every panel, set by hand: sharex/sharey over this many panels makes
+    # matplotlib re-sync every sibling's limits and ticks on each draw (3x slower)
     fig, ax = plt.subplots(nrow, ncol, figsize=(2.2 * ncol + 1.5, 1.3 * nrow + 1),
-                           squeeze=False, sharex=True, sharey=True)
+                           squeeze=False)
+    vert = scene.dim - 1
     sc = None
     for r, (_, row) in enumerate(ok.iterrows()):
         res = results[row.key]
@@ -106,10 +109,14 @@ def figure_plane(scene, table, results, out_path):
                 sel = np.abs(x[:, 1] - y_row) < 0.5 * row.resolution_m
             else:
                 sel = np.ones(len(x), dtype=bool)
-            sc = ax[r, c].scatter(x[sel, 0], x[sel, scene.dim - 1], c=p[sel] / plateau, s=3,
-                                  cmap="viridis", vmin=-0.5, vmax=2.5)
+            a = ax[r, c]
+            sc = a.scatter(x[sel, 0], x[sel, vert], c=p[sel] / plateau, s=3, cmap="viridis",
+                           vmin=-0.5, vmax=2.5, rasterized=True)
+            a.set_xlim(scene.lower[0], scene.upper[0])
+            a.set_ylim(scene.lower[vert], scene.upper[vert])
+            a.tick_params(labelleft=c == 0, labelbottom=r == nrow - 1)
             if r == 0:
-                ax[r, c].set_title(f"{t * 1e3:.2f} ms", fontsize=8)
+                a.set_title(f"{t * 1e3:.2f} ms", fontsize=8)
         ax[r, 0].set_ylabel(f"{row.series}\n{'yz'[scene.dim - 2]} [m]", fontsize=7)
     for c in range(ncol):
         ax[-1, c].set_xlabel("x [m]")

@@ -57,8 +57,13 @@ def module_file(package_dir, name):
 def imported_modules(name, path):
     """Names of the sphbench modules that module `name` (source `path`) imports anywhere in its
     body: `import a.b`, `from a import b` (b a module or a name in a), relative forms."""
-    tree = ast.parse(Path(path).read_bytes(), filename=str(path))
-    is_package = Path(path).name == "__init__.py"
+    return list(_imports_in(name, Path(path).name == "__init__.py", Path(path).read_bytes()))
+
+
+@functools.lru_cache(maxsize=1024)
+def _imports_in(name, is_package, source):
+    # keyed by the source text itself, so an edited file is parsed again and nothing is stale
+    tree = ast.parse(source)
     package = name if is_package else name.rpartition(".")[0]
     found = []
     for node in ast.walk(tree):
@@ -73,7 +78,7 @@ def imported_modules(name, path):
                 target = node.module
             found.append(target)
             found += [f"{target}.{a.name}" for a in node.names if a.name != "*"]
-    return [m for m in found if m == PACKAGE or m.startswith(PACKAGE + ".")]
+    return tuple(m for m in found if m == PACKAGE or m.startswith(PACKAGE + "."))
 
 
 def _with_parents(name):
