@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sphbench.analyses.convergence import orders
-from sphbench.study.run import run_study
+from study_tables import study_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -21,9 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def od(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("convergence")
-    table = run_study(ROOT / "studies" / "convergence-1d.toml", reports_dir=tmp / "r",
-                      cache_dir=tmp / "c", progress=False)
-    assert (table.status == "ok").all()
+    table = study_table(ROOT / "studies" / "convergence-1d.toml", tmp / "c")
     return orders(table)
 
 
@@ -70,9 +68,9 @@ def od_nd(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("convergence-nd")
     out = {}
     for dim, labels in REDUCED.items():
-        table = run_study(ROOT / "studies" / f"convergence-{dim}d.toml", reports_dir=tmp / "r",
-                          cache_dir=tmp / "c", progress=False, only=list(labels))
-        assert (table.status == "ok").all() and (table.dim == dim).all()
+        table = study_table(ROOT / "studies" / f"convergence-{dim}d.toml", tmp / "c",
+                            only=list(labels))
+        assert (table.dim == dim).all()
         out[dim] = orders(table)
     return out
 

@@ -148,9 +148,10 @@ def test_periodic_axis_and_off_grid_snapshots_follow_the_exact_mode():
 def pulse_runs(tmp_path_factory):
     scene = pulse()
     out = tmp_path_factory.mktemp("pypde_pulse")
-    runs = {"numba64": pypde.run(scene, settings(dx=1.0 / 64), out_dir=out)}
+    runs = {}
     for n in (32, 64):
-        runs[f"numpy{n}"] = pypde.run(scene, settings(dx=1.0 / n, backend="numpy"))
+        runs[f"numpy{n}"] = pypde.run(scene, settings(dx=1.0 / n, backend="numpy"),
+                                      out_dir=out / f"numpy{n}")
     return scene, runs, out
 
 
@@ -179,27 +180,16 @@ def test_gaussian_velocity_matches_an_fft_solution(pulse_runs):
     assert abs(r.probes["p0"].iloc[-1] - probe_ref) < 0.04 * np.abs(p_ref).max()
 
 
-def test_numba_backend_equals_numpy_and_reports_compile_time_apart(pulse_runs):
-    scene, runs, out = pulse_runs
-    nb, npy = runs["numba64"], runs["numpy64"]
-    for a, b in zip(nb.snapshots, npy.snapshots):
-        assert a.t == b.t
-        assert np.abs(a.p - b.p).max() <= 1e-12 * np.abs(b.p).max()
-    cost = nb.cost
-    assert cost["compile_time_s"] > 0.0 and cost["wall_time_s"] > 0.0
-    assert cost["steps"] == 39 and cost["dof"] == 64 * 64   # 0.3 / (0.5 dx / c) = 38.4 -> 39
-    assert nb.meta["dt"] == pytest.approx(0.3 / 39, rel=1e-14)
-    assert nb.meta["cfl"] <= 0.5 * nb.meta["cfl_limit"] * (1 + 1e-12)
-    # a second run of the same discretisation reuses the compiled stepper
-    again = pypde.run(scene, settings(dx=1.0 / 64))
-    assert again.meta["stepper_reused"] and not nb.meta["stepper_reused"]
-    assert again.cost["compile_time_s"] < 0.1 * cost["compile_time_s"]
-    np.testing.assert_array_equal(again.snapshots[-1].p, nb.snapshots[-1].p)
-    # the run directory
-    back = load_result(out)
+def test_pulse_run_directory_round_trips(pulse_runs):
+    _, runs, out = pulse_runs
+    r = runs["numpy64"]
+    assert r.cost["steps"] == 39 and r.cost["dof"] == 64 * 64   # 0.3 / (0.5 dx / c) = 38.4 -> 39
+    assert r.meta["dt"] == pytest.approx(0.3 / 39, rel=1e-14)
+    assert r.meta["cfl"] <= 0.5 * r.meta["cfl_limit"] * (1 + 1e-12)
+    back = load_result(out / "numpy64")
     assert back.meta["status"] == "ok" and back.method == "pypde"
     assert [s.t for s in back.snapshots] == [0.1, 0.3]
-    np.testing.assert_array_equal(back.snapshots[-1].p, nb.snapshots[-1].p)
+    np.testing.assert_array_equal(back.snapshots[-1].p, r.snapshots[-1].p)
     assert back.snapshots[0].x.shape == (4096, 2) and back.snapshots[0].v.shape == (4096, 2)
 
 

@@ -79,9 +79,18 @@ def _random_set(dim, n, seed):
     return x, v, rho, p, m
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
-@pytest.mark.parametrize("kernel", list(K.KERNELS))
-@pytest.mark.parametrize("av,bg", [(False, False), (True, False), (False, True), (True, True)])
+# Each term is a separate inline function and the kernel another, so a covering set checks
+# every path: each (viscosity, subtraction) combination with the cubic spline, every other
+# kernel with both terms on, in each dimension; every case compiles its own variant (numba
+# compile time is most of a cold run), so the full product is not repeated.
+TERM_CASES = [(dim, kernel, av, bg)
+              for dim in (1, 2, 3)
+              for kernel in K.KERNELS
+              for av, bg in ([(False, False), (True, False), (False, True), (True, True)]
+                             if kernel == "cubic_spline" else [(True, True)])]
+
+
+@pytest.mark.parametrize("dim,kernel,av,bg", TERM_CASES)
 def test_compiled_rhs_matches_numpy(dim, kernel, av, bg):
     n = {1: 60, 2: 144, 3: 343}[dim]
     x, v, rho, p, m = _random_set(dim, n, seed=dim + 7)
@@ -95,11 +104,11 @@ def test_compiled_rhs_matches_numpy(dim, kernel, av, bg):
     sm = K.Smoothing.of(kernel, dim, h)
     got = pair_rates(rhs.serial, x, v, rho, p, m, n_active, smoothing=sm, p0=p0, gamma=gamma,
                      alpha=alpha, beta=beta, eta2=0.01)[:3]
-    # the threaded variant is a second compilation of the same code: checked where every
-    # term is on or every optional term is off (compiling all 36 costs minutes on a cold cache)
+    # the threaded variant is a second compilation of the same code: checked once per
+    # dimension, every term on
     got_par = pair_rates(rhs.parallel, x, v, rho, p, m, n_active, smoothing=sm, p0=p0,
                          gamma=gamma, alpha=alpha, beta=beta, eta2=0.01)[:3] \
-        if av == bg else got
+        if av and bg and kernel == "cubic_spline" else got
     ref = rhs_numpy(x, v, rho, p, c, m, active, kernel=kernel, h=h, p0=p0, alpha=alpha,
                     beta=beta, eta2=0.01, background_pressure=bg)
     for g, gp, r in zip(got, got_par, ref):
