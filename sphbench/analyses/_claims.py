@@ -16,6 +16,9 @@ def paper_claims():
 
 
 HOLDS, FAILS, INCONCLUSIVE = "holds", "does not hold", "inconclusive"
+CLAIMS_RULE = ("Each claim is tested by two independent measures (listed, with their criteria, "
+               "in references/hahn-negrut-2010-claims.toml); the verdict is \"holds\" or \"does "
+               "not hold\" only when both say so, otherwise \"inconclusive\".")
 
 
 def verdict(measures, claimed, tolerance, agreement):
@@ -38,3 +41,46 @@ def verdict(measures, claimed, tolerance, agreement):
     if not any(inside):
         return FAILS, f"{text}: all farther than {tolerance:.2%} from the claimed {claimed:+.2%}"
     return INCONCLUSIVE, f"{text}: they straddle the {tolerance:.2%} band around {claimed:+.2%}"
+
+
+def verdict_of_tests(tests):
+    """The verdict on a claim that is a statement, from independent measures
+    {name: (passed, number_text)}: "holds" when every measure passes, "does not hold" when every
+    one fails, otherwise (they disagree, or one is missing: passed None, or fewer than two)
+    "inconclusive". Returns (verdict, text) with every measure and its number named."""
+    text = "; ".join(f"{k} {num} ({_outcome(ok)})" for k, (ok, num) in tests.items())
+    outcomes = [ok for ok, _ in tests.values()]
+    if len(outcomes) < 2 or any(ok is None for ok in outcomes):
+        return INCONCLUSIVE, f"{text} (a measure is missing)"
+    if all(outcomes):
+        return HOLDS, text
+    if not any(outcomes):
+        return FAILS, text
+    return INCONCLUSIVE, f"{text}: the measures disagree"
+
+
+def _outcome(ok):
+    return "missing" if ok is None else ("pass" if ok else "fail")
+
+
+def claim_label(claim_id):
+    """The paper's words with section and figure, e.g. "... (§3.2, Fig. 5)"."""
+    c = paper_claims()[claim_id]
+    return (f"{c['text']} (§{c['section']}"
+            + (f", Fig. {c['figure']})" if "figure" in c else ")"))
+
+
+def claim_row(claim_id, outcomes, **context):
+    """One row of a claims table: the claim's words, `context` columns (e.g. a family), one
+    column per measure of the claim file ("name: number (pass/fail)") and the verdict.
+    `outcomes` gives (passed, number_text) per measure, in the claim file's order."""
+    names = paper_claims()[claim_id]["measures"]
+    if len(outcomes) != len(names):
+        raise ValueError(f"{CLAIMS.name}: claim {claim_id!r} lists {len(names)} measures, the "
+                         f"analysis gave {len(outcomes)}")
+    v, _ = verdict_of_tests(dict(zip(names, outcomes)))
+    row = {"claim": claim_label(claim_id), **context}
+    for k, (name, (ok, num)) in enumerate(zip(names, outcomes), start=1):
+        row[f"measure {k}"] = f"{name}: {num} ({_outcome(ok)})"
+    row["verdict"] = v
+    return row

@@ -16,10 +16,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
 
 from .. import metrics  # noqa: E402
 from .. import exact  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
+from ._claims import CLAIMS_RULE, claim_row, paper_claims  # noqa: E402
 
 NOISE = ("plateau_rms", "cross_p_rms", "transverse_rms", "plateau_error")
 
@@ -74,6 +76,47 @@ def case_metrics(case, result, study):
     out["plateau_error_before"] = out[f"plateau_error@{_tag(before[-1])}"] if before else math.nan
     out["plateau_error_after"] = out[f"plateau_error@{_tag(times[-1])}"]
     return out
+
+
+# ---------------------------------------------------------------- claims
+CLAIM = "tube-noise-grows"
+CLAIM_NOISE = ("plateau_rms", "cross_p_rms")     # the claim file's two measures, in its order
+
+
+def _last_time(row, fdtd, q):
+    """The latest snapshot tag at which both rows have the noise measure q."""
+    tags = [c.split("@", 1)[1] for c in row.index if c.startswith(f"{q}@")]
+    ok = [t for t in tags if np.isfinite(row[f"{q}@{t}"]) and np.isfinite(fdtd[f"{q}@{t}"])]
+    return max(ok, key=lambda t: float(t[:-2]), default=None)
+
+
+def _high_and_growing(row, fdtd, q, factor):
+    """(passed, text): the level at the last snapshot and the growth per ms of noise q are both
+    at least `factor` times FDTD's at the same resolution (growth also > 0)."""
+    t = _last_time(row, fdtd, q)
+    g, g_fd = row[f"{q}_growth_per_ms"], fdtd[f"{q}_growth_per_ms"]
+    if t is None or not (np.isfinite(g) and np.isfinite(g_fd)):
+        return None, "not measured"
+    level, level_fd = row[f"{q}@{t}"], fdtd[f"{q}@{t}"]
+    high = level >= factor * level_fd
+    grows = g > 0 and g >= factor * max(g_fd, 0.0)
+    return bool(high and grows), (f"{level:.3g} at {t[:-2]} ms (FDTD {level_fd:.3g}), growth "
+                                  f"{g:.3g} / ms (FDTD {g_fd:.3g})")
+
+
+def claims(table):
+    """The claim of §3.3 per SPH wall treatment in the 3-D tube, from its two noise measures
+    against FDTD at the same resolution; the verdict from both (_claims.verdict_of_tests)."""
+    ok = table[(table.status == "ok") & (table["dim"] == 3)] if "dim" in table else table.iloc[:0]
+    factor = paper_claims()[CLAIM]["vs_fdtd"]
+    out = []
+    for _, row in ok[ok.method == "sph"].iterrows():
+        fd = ok[(ok.method == "fdtd") & (ok.scene == row.scene)
+                & np.isclose(ok.resolution_m, row.resolution_m)]
+        outcomes = ([_high_and_growing(row, fd.iloc[0], q, factor) for q in CLAIM_NOISE]
+                    if not fd.empty else [(None, "no FDTD run at this resolution")] * 2)
+        out.append(claim_row(CLAIM, outcomes, treatment=row.treatment))
+    return pd.DataFrame(out)
 
 
 def _scenes(study, table):
@@ -181,5 +224,11 @@ def report(study, table, results, out_dir):
             lines += [f"![noise]({noise.name})", ""]
         lines += [markdown_table(summary[summary["scene"] == scene.name]
                                  if "scene" in summary else summary), ""]
+    cl = claims(table)
+    write_table(cl, out_dir / "claims")
+    lines += ["## Claims", "", CLAIMS_RULE + f" Criterion: against FDTD at the same "
+              f"resolution, the level at the last snapshot and the growth per ms are both at "
+              f"least {paper_claims()[CLAIM]['vs_fdtd']:g} times FDTD's.", "",
+              markdown_table(cl) if not cl.empty else "(no 3-D SPH cases finished)", ""]
     lines += failed_cases_lines(table)
     write_text(out_dir / "report.md", "\n".join(lines))

@@ -23,6 +23,7 @@ import pandas as pd  # noqa: E402
 from .. import metrics  # noqa: E402
 from .. import exact  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
+from ._claims import CLAIMS_RULE, claim_row, paper_claims  # noqa: E402
 
 
 SECOND_ORDER = (1.8, 2.2)   # order band at the finest pair counted as second order
@@ -99,6 +100,26 @@ def summary(od):
     return pd.DataFrame(rows)
 
 
+CLAIM = "convergence-second-order"
+
+
+def claims(od):
+    """The claim of §3.4 per 3-D SPH family (from the orders table): the order at the finest
+    pair and the least-squares order over every resolution, each inside the claim's band."""
+    lo, hi = paper_claims()[CLAIM]["order_band"]
+    out = []
+    sph = od[(od.dim == 3) & od.family.str.startswith("sph")] if not od.empty else od
+    for fam, g in sph.groupby("family", sort=False):
+        g = g.sort_values("resolution_m", ascending=False)
+        pair = g.order.iloc[-1]
+        fit = (metrics.fit_order(g.resolution_m, g.rel_l2)
+               if len(g) > 1 and (g.rel_l2 > 0).all() else math.nan)
+        out.append(claim_row(CLAIM, [
+            ((lo <= o <= hi) if np.isfinite(o) else None, f"{o:.2f}")
+            for o in (pair, fit)], family=fam, resolutions=len(g)))
+    return pd.DataFrame(out)
+
+
 def sph_paths_lines(summ):
     """Per dimension: which SPH refinement path reaches second order (from the verdicts)."""
     lines = []
@@ -160,5 +181,11 @@ def report(study, table, results, out_dir):
     lines += ["", "## Summary: finest pair per dimension and family", "",
               markdown_table(summ), "", "![convergence](convergence.png)", "",
               "## Every resolution", "", markdown_table(od), ""]
+    cl = claims(od)
+    if not cl.empty:         # the claim is about 3-D SPH
+        write_table(cl, out_dir / "claims")
+        lo, hi = paper_claims()[CLAIM]["order_band"]
+        lines += ["## Claims", "", CLAIMS_RULE + f" Criterion: each order in [{lo}, {hi}].",
+                  "", markdown_table(cl), ""]
     lines += failed_cases_lines(table)
     write_text(out_dir / "report.md", "\n".join(lines))

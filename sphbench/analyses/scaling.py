@@ -16,7 +16,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from ..bench.fits import fit_exponent  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
+from ._claims import CLAIMS_RULE, claim_row, paper_claims  # noqa: E402
 
 EXPONENT_GOAL = 1.05     # the goal: time per step ~ N^p with p <= 1.05 from 132,651 up
 
@@ -35,6 +37,23 @@ def per_method(table):
                      "neighbours_per_particle": math.nan, "pairs_per_s": math.nan,
                      "peak_rss_mb": math.nan, "bytes_per_particle": math.nan})
     return pd.DataFrame(rows)
+
+
+CLAIM = "cost-linear"
+
+
+def claims(table, fit_from):
+    """The claim of §3.4 / Fig. 9 for SPH from sizes N >= fit_from: the exponent of the measured
+    time per step and of the counted neighbour pairs per step, each within the claim's band
+    around 1 (works from the committed results.csv: no run, no clock)."""
+    ok = table[table.status == "ok"]
+    band = paper_claims()[CLAIM]["linear_within"]
+    sizes = int((ok.particles >= fit_from).sum())
+    outcomes = []
+    for col in ("sph_step_ms", "sph_pairs_per_step"):
+        p = fit_exponent(ok.particles, ok[col], fit_from)
+        outcomes.append((bool(abs(p - 1.0) <= band) if np.isfinite(p) else None, f"{p:.3f}"))
+    return pd.DataFrame([claim_row(CLAIM, outcomes, sizes=sizes, from_N=fit_from)])
 
 
 def _figure(long, summ, budget_gib, out_dir):
@@ -75,6 +94,8 @@ def report(study, table, summ, out_dir):
     out_dir.mkdir(parents=True, exist_ok=True)
     long = per_method(table)
     write_table(long, out_dir / "per_method")
+    cl = claims(table, study.fit_from)
+    write_table(cl, out_dir / "claims")
     _figure(long, summ, study.memory_budget_gib, out_dir)
     fit_from = summ["fit_from"]
     ex = pd.DataFrame([{"method": m, "exponent": summ[f"{m}_exponent"],
@@ -102,7 +123,11 @@ def report(study, table, summ, out_dir):
              "nodes. Each size in a fresh process; timings reflect the machine's load when "
              "they were taken (results.csv has every column).", "",
              f"## Fitted exponent of time per step against N (N >= {fit_from:,})", "",
-             markdown_table(ex), "", "## Memory", "", *mem, "",
+             markdown_table(ex), "", "## Claims", "",
+             CLAIMS_RULE + f" Criterion: each exponent within "
+             f"{paper_claims()[CLAIM]['linear_within']:g} of 1. The time per step is a clock "
+             "reading (the machine's load enters), the pairs per step a count of the work.", "",
+             markdown_table(cl), "", "## Memory", "", *mem, "",
              "![scaling](scaling.png)", "", "## Per size and method", "",
              markdown_table(long), ""]
     lines += failed_cases_lines(table)

@@ -21,7 +21,7 @@ import pandas as pd  # noqa: E402
 
 from .. import exact, metrics  # noqa: E402
 from ..methods.sph.theory import dispersion  # noqa: E402
-from ._claims import paper_claims  # noqa: E402
+from ._claims import CLAIMS_RULE, claim_row, paper_claims  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 
 FULL, BG = "sph-full-pressure", "sph-background-subtracted"
@@ -179,79 +179,71 @@ def _row(rows, hs):
     return None if sel.empty else sel.iloc[0]
 
 
-def _verdict(parts):
-    """'yes' when every part of a claim holds, 'no' when none does, else 'partly'."""
-    return "yes" if all(parts) else ("no" if not any(parts) else "partly")
+def _lowest_at_h_equals_s(rows, col):
+    best = rows.loc[rows[col].idxmin()]
+    r1 = _row(rows, 1.0)
+    return (bool(np.isclose(best.h_over_s, 1.0)),
+            f"{r1[col]:.4f} at h = s, lowest {best[col]:.4f} at h/s = {best.h_over_s:.1f}")
+
+
+def _integer_multiples(hs, err, window):
+    """(passed, text) for one speed error: worst at h/s = 1.5, smaller on average at integer h/s
+    and at every integer h/s no larger than at the non-integer ones within `window`."""
+    integer = np.isclose(hs, np.round(hs)) & (hs >= 1)
+    worst = hs[int(np.argmax(err))]
+    local_min = [bool(np.all(err[k] <= err[(np.abs(hs - hs[k]) <= window + 1e-9) & ~integer]))
+                 for k in np.flatnonzero(integer)]
+    mean_int, mean_other = err[integer].mean(), err[~integer].mean()
+    passed = bool(np.isclose(worst, 1.5)) and bool(mean_int < mean_other) and all(local_min)
+    return passed, (f"largest {err.max():.2%} at h/s = {worst:.1f}; mean {mean_int:.2%} at "
+                    f"integer h/s vs {mean_other:.2%} elsewhere; integer h/s that are local "
+                    f"minima (+-{window:g}): {sum(local_min)} of {len(local_min)}")
+
+
+def _converges(hs, err, small, large):
+    lo = err[(hs >= small[0]) & (hs <= small[1])]
+    hi = err[(hs >= large[0]) & (hs <= large[1])]
+    if not (lo.size and hi.size):
+        return None, "no runs in one of the h/s ranges"
+    return bool(hi.max() < lo.max()), (f"max {lo.max():.2%} for h/s in [{small[0]:g}, "
+                                       f"{small[1]:g}], {hi.max():.2%} in [{large[0]:g}, "
+                                       f"{large[1]:g}]")
 
 
 def claims(table):
-    """Each claim of §3.2 beside what was measured (full-pressure series, the paper's)."""
+    """Each claim of §3.2 with its two measures (full-pressure series, the paper's) and the
+    verdict from both (_claims.verdict_of_tests)."""
     rows = table[(table.series == FULL) & (table.status == "ok")].sort_values("h_over_s")
     out = []
     if rows.empty:
         return pd.DataFrame(out)
-    err = rows.wave_speed_rel_error.abs().to_numpy()
+    ref = paper_claims()
     hs = rows.h_over_s.to_numpy()
-    best_l2 = rows.loc[rows.l2_rel_error.idxmin()]
-    best_c = rows.iloc[int(np.argmin(err))]
+    speed_errors = (rows.wave_speed_rel_error.abs().to_numpy(),
+                    rows.front_speed_rel_error.abs().to_numpy())
     r1 = _row(rows, 1.0)
     if r1 is not None:
-        out.append({"id": "sl-h-equals-s-best",
-                    "measured": f"h = s: L2 {r1.l2_rel_error:.4f}, |c err| "
-                                f"{abs(r1.wave_speed_rel_error):.2%}; lowest L2 at h/s = "
-                                f"{best_l2.h_over_s:.1f} ({best_l2.l2_rel_error:.4f}), lowest "
-                                f"|c err| at h/s = {best_c.h_over_s:.1f}",
-                    "holds": _verdict([bool(np.isclose(best_l2.h_over_s, 1.0))])})
+        out.append(claim_row("sl-h-equals-s-best", [_lowest_at_h_equals_s(rows, "l2_rel_error"),
+                                                    _lowest_at_h_equals_s(rows, "linf_rel_error")]))
     r15 = _row(rows, 1.5)
     if r15 is not None:
-        out.append({"id": "sl-h15-slow",
-                    "measured": f"c = {r15.wave_speed_m_s:.1f} m/s ({r15.wave_speed_rel_error:+.2%}),"
-                                f" p_high {r15.p_high_rel_error:+.2%} vs exact",
-                    "holds": _verdict([bool(r15.wave_speed_rel_error < 0),
-                                       bool(r15.p_high_rel_error > 0)])})
-    integer = np.isclose(hs, np.round(hs)) & (hs >= 1)
-    worst = hs[int(np.argmax(err))]
-    if integer.any():
-        # an integer h/s is "among the smallest" when no non-integer run at a neighbouring
-        # h/s (within 0.3) has a smaller |error|
-        local_min = []
-        for k in np.flatnonzero(integer):
-            near = (np.abs(hs - hs[k]) <= 0.3 + 1e-9) & ~integer
-            local_min.append(bool(np.all(err[k] <= err[near])))
-        mean_int, mean_other = err[integer].mean(), err[~integer].mean()
-        parts = [bool(np.isclose(worst, 1.5)), bool(mean_int < mean_other), all(local_min)]
-        out.append({"id": "sl-integer-multiples",
-                    "measured": f"largest |c err| at h/s = {worst:.1f} ({err.max():.2%}); "
-                                f"mean |c err| {mean_int:.2%} at integer h/s vs {mean_other:.2%}"
-                                f" elsewhere; integer h/s that are local minima (within +-0.3): "
-                                f"{sum(local_min)} of {len(local_min)}",
-                    "holds": _verdict(parts)})
-    lo, hi = err[(hs >= 1.0) & (hs <= 2.0)], err[(hs >= 4.0) & (hs <= 5.0)]
-    if lo.size and hi.size:
-        out.append({"id": "sl-converges-with-h",
-                    "measured": f"max |c err| {lo.max():.2%} for h/s in [1, 2], "
-                                f"{hi.max():.2%} for h/s in [4, 5]",
-                    "holds": _verdict([bool(hi.max() < lo.max())])})
+        out.append(claim_row("sl-h15-slow", [
+            (bool(r15.wave_speed_rel_error < 0 and r15.p_high_rel_error > 0),
+             f"c18 {r15.wave_speed_rel_error:+.2%}, p_high {r15.p_high_rel_error:+.2%}"),
+            (bool(r15.front_speed_rel_error < 0), f"{r15.front_speed_rel_error:+.2%}")]))
+    c = ref["sl-integer-multiples"]
+    out.append(claim_row("sl-integer-multiples",
+                         [_integer_multiples(hs, e, c["neighbour_window"]) for e in speed_errors]))
+    c = ref["sl-converges-with-h"]
+    out.append(claim_row("sl-converges-with-h",
+                         [_converges(hs, e, c["small_h"], c["large_h"]) for e in speed_errors]))
     fd = table[(table.series == "fdtd") & (table.status == "ok")]
     if r1 is not None and not fd.empty:
         f = fd.iloc[0]
-        out.append({"id": "sl-sph-beats-fdtd",
-                    "measured": f"rel. L2: SPH {r1.l2_rel_error:.4f}, FDTD "
-                                f"{f.l2_rel_error:.4f}; wall time SPH {r1.wall_time_s:.3g} s, "
-                                f"FDTD {f.wall_time_s:.3g} s",
-                    "holds": _verdict([bool(r1.l2_rel_error < f.l2_rel_error)])})
-    return with_claim_texts(pd.DataFrame(out))
-
-
-def with_claim_texts(df):
-    """Put the paper's words (references/hahn-negrut-2010-claims.toml) beside each id."""
-    if df.empty:
-        return df
-    ref = paper_claims()
-    df.insert(0, "claim", [f"{ref[i]['text']} (§{ref[i]['section']}"
-                           + (f", Fig. {ref[i]['figure']})" if "figure" in ref[i] else ")")
-                           for i in df["id"]])
-    return df.drop(columns="id")
+        out.append(claim_row("sl-sph-beats-fdtd", [
+            (bool(r1[col] < f[col]), f"SPH {r1[col]:.4f}, FDTD {f[col]:.4f}")
+            for col in ("l2_rel_error", "linf_rel_error")]))
+    return pd.DataFrame(out)
 
 
 def summary(table):
@@ -313,6 +305,7 @@ def report(study, table, results, out_dir):
         "## Summary (computed from the table below)", "",
         *summary(table), "",
         "## The paper's claims beside our measurements", "",
+        CLAIMS_RULE, "",
         markdown_table(cl) if not cl.empty else "(no SPH cases finished)", "",
         "## Figures", "",
         "- ![Fig. 4 analogue](fig4_profiles.png)",
