@@ -119,6 +119,14 @@ def claims(table):
     return pd.DataFrame(out)
 
 
+def claims_lines(cl):
+    """The report's "Claims" section around the claims table."""
+    return ["## Claims", "", CLAIMS_RULE + " Criterion: against FDTD at the same resolution, "
+            "the level at the last snapshot and the growth per ms are both at least "
+            f"{paper_claims()[CLAIM]['vs_fdtd']:g} times FDTD's.", "",
+            markdown_table(cl) if not cl.empty else "(no 3-D SPH cases finished)", ""]
+
+
 def _scenes(study, table):
     """(scene as its cases ran it, rows of its cases), per scene of the study, in file order
     (series may override a scene's snapshot times, or bring their own scene)."""
@@ -226,9 +234,6 @@ def report(study, table, results, out_dir):
                                  if "scene" in summary else summary), ""]
     cl = claims(table)
     write_table(cl, out_dir / "claims")
-    lines += ["## Claims", "", CLAIMS_RULE + f" Criterion: against FDTD at the same "
-              f"resolution, the level at the last snapshot and the growth per ms are both at "
-              f"least {paper_claims()[CLAIM]['vs_fdtd']:g} times FDTD's.", "",
-              markdown_table(cl) if not cl.empty else "(no 3-D SPH cases finished)", ""]
+    lines += claims_lines(cl)
     lines += failed_cases_lines(table)
     write_text(out_dir / "report.md", "\n".join(lines))
