@@ -169,3 +169,11 @@ def test_scaling_claim_from_committed_results():
     cl = scaling.claims(t, fit_from=132_651)
     assert cl.verdict.iloc[0] == expected
     assert f"{p_time:.3f}" in cl["measure 1"].iloc[0] and f"{p_work:.3f}" in cl["measure 2"].iloc[0]
+
+
+def test_smoothing_length_claims_on_too_few_runs_are_inconclusive():
+    t = _piston_table()
+    few = t[np.isclose(t.h_over_s, np.round(t.h_over_s)) | (t.series == "fdtd")]
+    cl = smoothing_length.claims(few)
+    row = cl[cl.claim.str.contains("integer multiple")].iloc[0]
+    assert row.verdict == INCONCLUSIVE and "(missing)" in row["measure 1"]

@@ -190,6 +190,8 @@ def _integer_multiples(hs, err, window):
     """(passed, text) for one speed error: worst at h/s = 1.5, smaller on average at integer h/s
     and at every integer h/s no larger than at the non-integer ones within `window`."""
     integer = np.isclose(hs, np.round(hs)) & (hs >= 1)
+    if integer.all() or not integer.any():
+        return None, "needs integer and non-integer h/s"
     worst = hs[int(np.argmax(err))]
     local_min = [bool(np.all(err[k] <= err[(np.abs(hs - hs[k]) <= window + 1e-9) & ~integer]))
                  for k in np.flatnonzero(integer)]
