@@ -178,14 +178,14 @@ def report(study, table, results, out_dir):
               "slope over the three finest resolutions.", "",
               "## Which SPH refinement path reaches second order", ""]
     lines += sph_paths_lines(summ) or ["- (no SPH cases)"]
-    lines += ["", "## Summary: finest pair per dimension and family", "",
-              markdown_table(summ), "", "![convergence](convergence.png)", "",
-              "## Every resolution", "", markdown_table(od), ""]
     cl = claims(od)
     if not cl.empty:         # the claim is about 3-D SPH
         write_table(cl, out_dir / "claims")
-        lo, hi = paper_claims()[CLAIM]["order_band"]
-        lines += ["## Claims", "", CLAIMS_RULE + f" Criterion: each order in [{lo}, {hi}].",
-                  "", markdown_table(cl), ""]
+        band = paper_claims()[CLAIM]["order_band"]
+        lines += ["", "## Claims", "", CLAIMS_RULE + f" Criterion: each order in [{band[0]}, "
+                  f"{band[1]}].", "", markdown_table(cl)]
+    lines += ["", "## Summary: finest pair per dimension and family", "",
+              markdown_table(summ), "", "![convergence](convergence.png)", "",
+              "## Every resolution", "", markdown_table(od), ""]
     lines += failed_cases_lines(table)
     write_text(out_dir / "report.md", "\n".join(lines))
