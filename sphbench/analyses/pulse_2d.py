@@ -29,10 +29,12 @@ from .. import exact  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 from ..sampling import sample_pressure  # noqa: E402
 from ._claims import paper_claims  # noqa: E402
+from ._speed_verdict import claim_verdict, paper_row  # noqa: E402
 
 COMMON_N = 94                 # the paper's fluid lattice: 94 x 94 cell centres
 TARGETS = (0.10, 0.03, 0.01)  # relative L2 errors whose cost the report gives
 PAPER_SPEED_ERROR = 0.0292    # §3.1: SPH 2.92 % faster than 377 m/s (a claim, not a target)
+SPEED_REPORT, WALL_REPORT = "pulse-2d-speed", "pulse-2d-wall"   # sibling reports read back
 
 
 def common_grid(scene):
@@ -251,6 +253,75 @@ def _sph_paper_lines(table, scene):
                                   ].iterrows()) + "."]
 
 
+def _pct(v):
+    return f"{v:+.2%}" if isinstance(v, float) and math.isfinite(v) else "n/a"
+
+
+def _speed_and_wall_lines(out_dir):
+    """The paper's speed claim and SPH's effective wall, read back from the tables of the
+    sibling reports pulse-2d-speed and pulse-2d-wall in the same reports directory (each
+    measured by its own study); a line saying so where one is absent."""
+    lines = []
+    speed_dir, wall_dir = out_dir.parent / SPEED_REPORT, out_dir.parent / WALL_REPORT
+    speeds_csv, pred_csv = speed_dir / "speeds.csv", speed_dir / "predictions.csv"
+    r = paper_row(pd.read_csv(speeds_csv)) if speeds_csv.exists() else None
+    if r is None:
+        lines.append(f"- No wave-speed table of SPH at the paper's settings in {speeds_csv} "
+                     f"(`sphbench study {SPEED_REPORT}` writes it).")
+    else:
+        overall, vlines = claim_verdict(pd.read_csv(speeds_csv))
+        pred = pd.read_csv(pred_csv) if pred_csv.exists() else pd.DataFrame()
+        pr = pred[pred.series == r.series].iloc[0] if not pred.empty and \
+            (pred.series == r.series).any() else {}
+        per_dir = []
+        for d, name in (("x", "x axis"), ("diagonal", "diagonal")):
+            per_dir.append(
+                f"along the {name} field fit {_pct(r[f'field_speed_rel_{d}'])}, front "
+                f"{_pct(r[f'front_speed_rel_{d}'])}; the 2-D lattice dispersion relation "
+                f"predicts {_pct(pr.get(f'predicted_long_wave_rel_{d}', math.nan))} long-wave, "
+                f"{_pct(pr.get(f'predicted_phase_rel_{d}', math.nan))} phase and "
+                f"{_pct(pr.get(f'predicted_group_rel_{d}', math.nan))} group speed at the "
+                "pulse's spectral peak")
+        lines += [f"- Speed before any reflection ({r.series}, from "
+                  f"[{SPEED_REPORT}/speeds.csv](../{SPEED_REPORT}/speeds.csv) and "
+                  f"[predictions.csv](../{SPEED_REPORT}/predictions.csv); per snapshot: "
+                  f"[snapshots.md](../{SPEED_REPORT}/snapshots.md)): " + "; ".join(per_dir)
+                  + ".",
+                  f"- The paper's +{PAPER_SPEED_ERROR:.2%}: **{overall}** (both estimators "
+                  "per direction must agree):", *[f"  {v}" for v in vlines]]
+    walls_csv, err_csv = wall_dir / "walls.csv", wall_dir / "late_errors.csv"
+    w = pd.read_csv(walls_csv) if walls_csv.exists() else pd.DataFrame()
+    paper = w[(w.family == "sph") & (w.fixed_layers == 3)
+              & np.isclose(w.h_over_s, 4.0 / 3.0)] if not w.empty else w
+    if paper.empty:
+        lines.append(f"- No effective-wall table in {walls_csv} (`sphbench study "
+                     f"{WALL_REPORT}` writes it).")
+        return lines
+    p = paper.iloc[0]
+    text = (f"- Effective wall ({p.series}, the paper's settings, from "
+            f"[{WALL_REPORT}/walls.csv](../{WALL_REPORT}/walls.csv)): fitted after the "
+            f"reflection with c' held at its pre-reflection speed ({_pct(p.speed_pre_rel)}), "
+            f"the rigid wall sits {p.delta1_m * 1e3:+.2f} mm ({p.delta1_s:+.2f} s) outside the "
+            f"scene's; fitted jointly with c', {p.delta2_m * 1e3:+.2f} mm ({p.delta2_s:+.2f} s) "
+            f"at c' {_pct(p.speed2_rel)} (correlation of the two {p.correlation2:.3f}; moving "
+            f"the wall by one spacing moves the best c' by {_pct(p.trade_off2)}).")
+    fd = w[w.family == "fdtd"]
+    if not fd.empty:
+        text += (f" FDTD, whose wall is known, comes out at {fd.iloc[0].delta2_s:+.3f} s "
+                 "(joint fit).")
+    if err_csv.exists():
+        e = pd.read_csv(err_csv)
+        e = e[e.series == p.series]
+        if not e.empty:
+            e = e.iloc[0]
+            text += (f" Relative L2 error at the last snapshot: {e.rel_l2_assumed:.3f} against "
+                     f"the assumed wall and c, {e.rel_l2_fit:.3f} against the fitted wall and "
+                     f"c' (with a fitted amplitude; "
+                     f"[{WALL_REPORT}/late_errors.csv](../{WALL_REPORT}/late_errors.csv)).")
+    lines.append(text)
+    return lines
+
+
 def report(study, table, results, out_dir):
     out_dir.mkdir(parents=True, exist_ok=True)
     scene = study.scene
@@ -285,6 +356,10 @@ def report(study, table, results, out_dir):
         "the exact peak there, minus the exact time (columns arrival_error_us@probeK in "
         "results.csv).", "",
         "## SPH at the paper's settings", "", *_sph_paper_lines(table, scene), "",
+        "## Its wave speed and where its walls reflect", "",
+        "Measured by the studies pulse-2d-speed (before any reflection, two estimators, per "
+        "direction) and pulse-2d-wall (after it, the wall offset fitted with the speed), read "
+        "from their tables in this reports directory:", "", *_speed_and_wall_lines(out_dir), "",
         "## What accuracy costs", "",
         "![cost and accuracy](cost_accuracy.png)", "",
         markdown_table(ca) if not ca.empty else "(no finished cases)", "",

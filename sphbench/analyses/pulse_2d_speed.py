@@ -23,11 +23,9 @@ from ..methods.sph.theory import dispersion  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 from ..sampling import sample_pressure  # noqa: E402
 from . import _wave_speed as W  # noqa: E402
-from ._claims import paper_claims, verdict  # noqa: E402
+from ._claims import paper_claims  # noqa: E402
+from ._speed_verdict import CLAIM, claim_verdict  # noqa: E402
 from .pulse_2d import common_grid  # noqa: E402
-
-CLAIM = "pulse-sph-fast"       # references/hahn-negrut-2010-claims.toml: value, tolerance, measures
-PAPER_FAMILY, PAPER_SPACING = "sph", 1.875e-3
 
 
 def peak_wavenumber(scene):
@@ -157,26 +155,6 @@ def snapshot_table(table, scene):
                                                       math.nan)
             rows.append(row)
     return pd.DataFrame(rows)
-
-
-def claim_verdict(table):
-    """(verdict, lines) on the paper's +2.92 % for SPH at its settings: per direction from the
-    field fit and the front estimator; one verdict only where both directions give it."""
-    g = table[(table.family == PAPER_FAMILY) & (table.status == "ok")
-              & np.isclose(table.resolution_m.astype(float), PAPER_SPACING)]
-    if g.empty:
-        return "inconclusive", ["- SPH at the paper's settings did not finish."]
-    r = g.iloc[0]
-    claim = paper_claims()[CLAIM]
-    per_dir, lines = {}, []
-    for name in W.DIRECTIONS:
-        v, text = verdict({"field fit": r[f"field_speed_rel_{name}"],
-                           "front": r[f"front_speed_rel_{name}"]},
-                          claim["value"], claim["tolerance"], W.AGREEMENT)
-        per_dir[name] = v
-        lines.append(f"- along the {name}: **{v}** ({text})")
-    overall = per_dir["x"] if len(set(per_dir.values())) == 1 else "inconclusive"
-    return overall, lines
 
 
 def figure_peaks(table, scene, out_dir):
