@@ -304,7 +304,9 @@ def _speed_and_wall_lines(out_dir):
             f"the rigid wall sits {p.delta1_m * 1e3:+.2f} mm ({p.delta1_s:+.2f} s) outside the "
             f"scene's; fitted jointly with c', {p.delta2_m * 1e3:+.2f} mm ({p.delta2_s:+.2f} s) "
             f"at c' {_pct(p.speed2_rel)} (correlation of the two {p.correlation2:.3f}; moving "
-            f"the wall by one spacing moves the best c' by {_pct(p.trade_off2)}).")
+            f"the wall by one spacing moves the best c' by {_pct(p.trade_off2)})"
+            + (f"; with c' held at c, {p.delta_c_s:+.2f} s" if "delta_c_s" in p else "")
+            + ".")
     fd = w[w.family == "fdtd"]
     if not fd.empty:
         text += (f" FDTD, whose wall is known, comes out at {fd.iloc[0].delta2_s:+.3f} s "

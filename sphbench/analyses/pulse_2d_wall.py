@@ -28,7 +28,7 @@ from .pulse_2d import COMMON_N, common_grid  # noqa: E402
 from .pulse_2d_speed import _field_fit  # noqa: E402  (the same pre-reflection speed)
 
 WALL_COLUMNS = ["series", "family", "method", "h_over_s", "fixed_layers", "speed_pre_rel",
-                "delta1_m", "delta1_s", "speed2_rel", "delta2_m", "delta2_s", "condition2",
+                "delta1_m", "delta1_s", "delta_c_s", "speed2_rel", "delta2_m", "delta2_s", "condition2",
                 "correlation2", "trade_off2", "condition_last", "correlation_last",
                 "residual1", "residual2"]
 ERROR_COLUMNS = ["series", "family", "h_over_s", "fixed_layers", "rel_l2_assumed",
@@ -91,6 +91,8 @@ def case_metrics(case, result, study):
     out["delta1_m"] = one.delta if one else math.nan
     out["delta1_s"] = one.delta_spacings if one else math.nan
     out["residual1"] = one.rel_residual if one else math.nan
+    # the same with c' held at the scene's c: where the valley crosses the nominal speed
+    out["delta_c_s"] = P.fit_offset(late, model, c, s, c).delta_spacings
     start = (c_pre, one.delta) if one and math.isfinite(one.delta) else (c, 0.0)
     two = P.fit_offset_and_speed(late, model, c, s, start)
     out.update(speed2_rel=two.speed / c - 1.0, delta2_m=two.delta,
@@ -221,7 +223,8 @@ def report(study, table, results, out_dir):
         "is moved; condition_last / correlation_last the same for the last snapshot alone. "
         "*1-parameter*: delta with c' held at the case's own field-fit speed before the "
         "reflection (speed_pre_rel; pulse-2d-speed's estimator, same snapshots and points), "
-        "which separates the wall from the speed. residual1/2: ||r|| / ||p||. delta > 0: the "
+        "which separates the wall from the speed; delta_c_s the same with c' held at the "
+        "scene's c. residual1/2: ||r|| / ||p||. delta > 0: the "
         "effective wall lies outside the assumed one. Offsets are searched in "
         f"[{P.DELTA_BOUNDS[0]:g}, {P.DELTA_BOUNDS[1]:g}] s; a fit on an edge is blank.", "",
         "SPH's guard refuses fewer fixed layers than fill the kernel support (2h = 2.67 s at "
