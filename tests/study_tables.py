@@ -1,8 +1,8 @@
 """A study's results table without its report: what tests of a study's numbers need (drawing
 the figures would only show that the report code runs)."""
 from sphbench import analyses
-from sphbench.study.load import load_study, select
-from sphbench.study.run import build_table, run_cases
+from sphbench.study.load import load_study
+from sphbench.study.run import build_table, run_cases, select
 
 
 def study_table(path, cache_dir, only=None):
