@@ -33,6 +33,6 @@ def claim_verdict(table):
                            "front": r[f"front_speed_rel_{name}"]},
                           claim["value"], claim["tolerance"], W.AGREEMENT)
         per_dir[name] = v
-        lines.append(f"- along the {name}: **{v}** ({text})")
+        lines.append(f"- along the {W.DIRECTION_NAMES[name]}: **{v}** ({text})")
     overall = per_dir["x"] if len(set(per_dir.values())) == 1 else "inconclusive"
     return overall, lines

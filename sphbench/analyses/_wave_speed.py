@@ -23,6 +23,7 @@ RAY_STEP = 0.1            # ray sampling, in pulse widths
 AGREEMENT = 0.003         # the two estimators agree when their speeds differ by <= 0.3 %
 
 DIRECTIONS = {"x": (1.0, 0.0), "diagonal": (1.0 / math.sqrt(2.0), 1.0 / math.sqrt(2.0))}
+DIRECTION_NAMES = {"x": "x axis", "diagonal": "diagonal"}     # for text: "along the x axis"
 
 
 def pulse_geometry(scene):

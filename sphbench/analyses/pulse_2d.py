@@ -30,6 +30,7 @@ from ..report import failed_cases_lines, markdown_table, save_figure, write_tabl
 from ..sampling import sample_pressure  # noqa: E402
 from ._claims import paper_claims  # noqa: E402
 from ._speed_verdict import claim_verdict, paper_row  # noqa: E402
+from . import _wave_speed as W  # noqa: E402
 
 COMMON_N = 94                 # the paper's fluid lattice: 94 x 94 cell centres
 TARGETS = (0.10, 0.03, 0.01)  # relative L2 errors whose cost the report gives
@@ -274,7 +275,7 @@ def _speed_and_wall_lines(out_dir):
         pr = pred[pred.series == r.series].iloc[0] if not pred.empty and \
             (pred.series == r.series).any() else {}
         per_dir = []
-        for d, name in (("x", "x axis"), ("diagonal", "diagonal")):
+        for d, name in W.DIRECTION_NAMES.items():
             per_dir.append(
                 f"along the {name} field fit {_pct(r[f'field_speed_rel_{d}'])}, front "
                 f"{_pct(r[f'front_speed_rel_{d}'])}; the 2-D lattice dispersion relation "
