@@ -78,7 +78,22 @@ def test_bad_study_file_is_one_clear_error(tmp_path):
 def test_one_real_size_counts_the_lattice_pairs():
     # h = 1.2 s, support 2h = 2.4 s: the lattice vectors with 0 < |v|^2 < 5.76 are those with
     # |v|^2 = 1, 2, 3, 4, 5: 6 + 12 + 8 + 6 + 24 = 56 directed neighbours per particle.
-    row = points.measure_point(8, steps=1)
+    # measured the way the study measures: in a fresh process (its peak memory its own)
+    row = points.subprocess_point(8, steps=1)
     assert row["particles"] == 512
     assert row["neighbours_per_particle"] == 56.0
     assert row["sph_step_ms"] > 0 and row["fdtd_nodes"] == 512
+
+
+def test_every_size_failing_still_writes_a_report(tmp_path):
+    """A measurement that fails at every size (e.g. the fresh process cannot import the
+    package) gives a report naming each failure, not a crash in the figure."""
+    def measure(side, steps):
+        raise RuntimeError(f"scaling point {side}^3 failed: ImportError")
+    table = scaling.run_study(ROOT / "studies" / "scaling.toml", measure=measure,
+                              reports_dir=tmp_path / "r", cache_dir=tmp_path / "c",
+                              progress=False, only=["26^3", "51^3"])
+    assert list(table.status) == ["failed", "failed"] and table.attrs["failed"] == 2
+    report = (tmp_path / "r" / "scaling" / "report.md").read_text()
+    assert "26^3 failed: ImportError" in report and "51^3 failed" in report
+    assert not list((tmp_path / "c").glob(".tmp-*"))

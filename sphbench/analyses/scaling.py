@@ -36,7 +36,9 @@ def per_method(table):
                      "us_per_unknown_step": 1e3 * r.fdtd_step_ms / r.fdtd_nodes,
                      "neighbours_per_particle": math.nan, "pairs_per_s": math.nan,
                      "peak_rss_mb": math.nan, "bytes_per_particle": math.nan})
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=["N", "method", "step_ms", "us_per_unknown_step",
+                                       "neighbours_per_particle", "pairs_per_s", "peak_rss_mb",
+                                       "bytes_per_particle"])
 
 
 CLAIM = "cost-linear"
@@ -48,9 +50,12 @@ def claims(table, fit_from):
     around 1 (works from the committed results.csv: no run, no clock)."""
     ok = table[table.status == "ok"]
     band = paper_claims()[CLAIM]["linear_within"]
-    sizes = int((ok.particles >= fit_from).sum())
+    sizes = int((ok.particles >= fit_from).sum()) if "particles" in ok else 0
     outcomes = []
     for col in ("sph_step_ms", "sph_pairs_per_step"):
+        if col not in ok or ok.empty:
+            outcomes.append((None, "no size finished"))
+            continue
         p = fit_exponent(ok.particles, ok[col], fit_from)
         outcomes.append((bool(abs(p - 1.0) <= band) if np.isfinite(p) else None, f"{p:.3f}"))
     return pd.DataFrame([claim_row(CLAIM, outcomes, sizes=sizes, from_N=fit_from)])
@@ -70,7 +75,8 @@ def _figure(long, summ, budget_gib, out_dir):
     ax.set_ylabel("time per step [ms]")
     ax.set_title("Cost per step (3-D, h = 1.2 s)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:      # nothing measured: no lines to name
+        ax.legend(fontsize=8)
     sph = long[long.method == "sph"]
     bx.plot(sph.N / 1e6, sph.peak_rss_mb / 1024, "o-", label="SPH peak resident memory")
     slope = summ.get("marginal_bytes_per_particle", math.nan)

@@ -80,7 +80,7 @@ def measure_point(side, steps=3):
 
 def subprocess_point(side, steps):
     """`measure_point` in a fresh Python process (this checkout's sphbench first on its path)."""
-    code = ("import json; from sphbench.bench.scaling import measure_point; "
+    code = ("import json; from sphbench.bench.points import measure_point; "
             f"print(json.dumps(measure_point({side}, {steps})))")
     env = dict(os.environ)
     root = str(PACKAGE_ROOT)
