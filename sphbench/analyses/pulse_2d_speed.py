@@ -22,6 +22,7 @@ from ..methods import fdtd_dispersion  # noqa: E402
 from ..methods.sph.theory import dispersion  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
 from ..sampling import sample_pressure  # noqa: E402
+from . import _dispersed_field  # noqa: E402
 from . import _wave_speed as W  # noqa: E402
 from ._claims import paper_claims  # noqa: E402
 from ._speed_verdict import CLAIM, claim_verdict  # noqa: E402
@@ -35,14 +36,29 @@ def peak_wavenumber(scene):
     return math.sqrt(2.0) / W.pulse_geometry(scene)[1]
 
 
+def propagated_field(case, scene):
+    """A Result holding the field the case's linear dispersion relation predicts, before any
+    reflection (`_dispersed_field`): FDTD's scheme by Fourier propagation, SPH's lattice
+    relation (uncorrected kernels only); None for the other methods."""
+    if case.method == "sph" and not case.settings.get("gradient_correction"):
+        return _dispersed_field.sph_field(scene, case.settings)
+    if case.method == "fdtd":
+        return _dispersed_field.fdtd_field(scene, case.settings)
+    return None
+
+
 def predictions(case, scene):
     """The linear dispersion relation's speeds for this case (c'/c - 1), per direction: the
     long-wave limit and the phase and group speeds at the pulse's spectral peak (SPH lattice,
     `methods/sph/theory/dispersion.py`; FDTD's von Neumann relation,
-    `methods/fdtd_dispersion.py`); nan for methods without one here."""
+    `methods/fdtd_dispersion.py`), and what the two estimators measure on the field that
+    relation propagates (`propagated_field`); nan for methods without one here."""
     c, k = scene.medium.c, peak_wavenumber(scene)
     out = {}
     st = case.settings
+    field = propagated_field(case, scene)
+    measured = (speed_estimates(scene, field, directional_only=True) if field is not None
+                else {})
     for name, n in W.DIRECTIONS.items():
         long = phase = group = math.nan
         if case.method == "sph" and not st.get("gradient_correction"):
@@ -62,6 +78,9 @@ def predictions(case, scene):
         out[f"predicted_long_wave_rel_{name}"] = long
         out[f"predicted_phase_rel_{name}"] = phase
         out[f"predicted_group_rel_{name}"] = group
+        out[f"predicted_field_fit_rel_{name}"] = measured.get(f"field_speed_rel_{name}",
+                                                              math.nan)
+        out[f"predicted_front_rel_{name}"] = measured.get(f"front_speed_rel_{name}", math.nan)
     return out
 
 
@@ -82,45 +101,78 @@ def _field_fit(scene, fields, pts, masks):
                              scene.medium.c)
 
 
-def _front(scene, result, direction):
-    """(c' of the front estimator, [(t, r_peak)]) along one ray."""
-    c = scene.medium.c
-    times = W.front_times(scene, scene.snapshots, c)
-    rays = {t: W.ray_points(scene, direction, t, c) for t in times}
-    r_num = [W.peak_radius(rays[t][1], sample_pressure(result, result.snapshot_at(t),
-                                                      rays[t][0], scene)) for t in times]
+def _sample(scene, result, pts, rays):
+    """The result's pressure at the common points (one array per snapshot) and along each ray
+    ({direction: {t: p}}), with one interpolation per snapshot for all of them."""
+    fields, along = [], {name: {} for name in rays}
+    for t in scene.snapshots:
+        parts = [(name, rays[name][t][0]) for name in rays if t in rays[name]]
+        vals = sample_pressure(result, result.snapshot_at(t),
+                               np.concatenate([pts] + [x for _, x in parts]), scene)
+        fields.append(vals[:len(pts)])
+        start = len(pts)
+        for name, x in parts:
+            along[name][t] = vals[start:start + len(x)]
+            start += len(x)
+    return fields, along
+
+
+def _front(scene, rays, along):
+    """(c' of the front estimator, [(t, r_peak)]) along one ray: rays {t: (points, radii)},
+    along {t: the method's p at those points}."""
+    times = sorted(rays)
+    r_num = [W.peak_radius(rays[t][1], along[t]) for t in times]
 
     def exact_radius(t, cp):
         return W.peak_radius(rays[t][1], exact.pressure(scene, rays[t][0], t, c=cp))
-    return W.front_speed(times, r_num, exact_radius, c), list(zip(times, r_num))
+    return W.front_speed(times, r_num, exact_radius, scene.medium.c), list(zip(times, r_num))
+
+
+def speed_estimates(scene, result, directional_only=False):
+    """The estimators' speeds (c'/c - 1) on one result's snapshots: the field fit along each
+    direction's sector and the front along each ray, plus (unless directional_only) the fit
+    over all points, its mean amplitude, the peak radii and each snapshot's own fit."""
+    c = scene.medium.c
+    _, pts = common_grid(scene)
+    masks = [W.unreflected(scene, pts, t, c) for t in scene.snapshots]
+    front_times = W.front_times(scene, scene.snapshots, c)
+    rays = {name: {t: W.ray_points(scene, n, t, c) for t in front_times}
+            for name, n in W.DIRECTIONS.items()}
+    fields, along = _sample(scene, result, pts, rays)
+    out = {}
+    if not directional_only:
+        cp, amps = _field_fit(scene, fields, pts, masks)
+        out["field_speed_rel"] = cp / c - 1.0
+        out["field_amplitude"] = float(np.mean(amps)) if amps else math.nan
+    for name, n in W.DIRECTIONS.items():
+        sect = W.sector(scene, pts, n)
+        cp_dir, _ = _field_fit(scene, fields, pts, [m & sect for m in masks])
+        out[f"field_speed_rel_{name}"] = cp_dir / c - 1.0
+        cp_front, peaks = _front(scene, rays[name], along[name])
+        out[f"front_speed_rel_{name}"] = cp_front / c - 1.0
+        if not directional_only:
+            for t, r in peaks:
+                out[f"peak_radius_mm_{name}@{_tag(t)}"] = r * 1e3
+    if not directional_only:
+        for k, t in enumerate(scene.snapshots):    # each snapshot on its own (all directions)
+            one = [m if j == k else np.zeros_like(m) for j, m in enumerate(masks)]
+            out[f"field_speed_rel@{_tag(t)}"] = _field_fit(scene, fields, pts, one)[0] / c - 1.0
+    return out
 
 
 def case_metrics(case, result, study):
     scene = case.scene
     c = scene.medium.c
-    _, pts = common_grid(scene)
-    masks = [W.unreflected(scene, pts, t, c) for t in scene.snapshots]
     st = case.settings
     out = {"family": case.family, "resolution_m": st.get("spacing") or st.get("dx"),
            "h_over_s": st["h"] / st["spacing"] if case.method == "sph" else math.nan}
     out.update(predictions(case, scene))
-    fields = [sample_pressure(result, result.snapshot_at(t), pts, scene)
-              for t in scene.snapshots]
-    cp, amps = _field_fit(scene, fields, pts, masks)
-    out["field_speed_rel"] = cp / c - 1.0
-    out["field_amplitude"] = float(np.mean(amps)) if amps else math.nan
-    for name, n in W.DIRECTIONS.items():
-        sect = W.sector(scene, pts, n)
-        cp_dir, _ = _field_fit(scene, fields, pts, [m & sect for m in masks])
-        out[f"field_speed_rel_{name}"] = cp_dir / c - 1.0
-        cp_front, peaks = _front(scene, result, n)
-        out[f"front_speed_rel_{name}"] = cp_front / c - 1.0
-        out[f"agree_{name}"] = W.agree(cp_dir, cp_front, c)
-        for t, r in peaks:
-            out[f"peak_radius_mm_{name}@{_tag(t)}"] = r * 1e3
-    for k, t in enumerate(scene.snapshots):    # each snapshot on its own (all directions)
-        one = [m if j == k else np.zeros_like(m) for j, m in enumerate(masks)]
-        out[f"field_speed_rel@{_tag(t)}"] = _field_fit(scene, fields, pts, one)[0] / c - 1.0
+    for key, value in speed_estimates(scene, result).items():
+        out[key] = value
+        if key.startswith("front_speed_rel_"):      # both estimators of a direction known
+            name = key[len("front_speed_rel_"):]
+            out[f"agree_{name}"] = W.agree((1 + out[f"field_speed_rel_{name}"]) * c,
+                                           (1 + value) * c, c)
     return out
 
 
@@ -128,7 +180,7 @@ def case_metrics(case, result, study):
 SPEED_COLUMNS = ["field_speed_rel", "field_speed_rel_x", "front_speed_rel_x", "agree_x",
                  "field_speed_rel_diagonal", "front_speed_rel_diagonal", "agree_diagonal"]
 PREDICTION_COLUMNS = [f"predicted_{q}_rel_{d}" for d in W.DIRECTIONS
-                      for q in ("long_wave", "phase", "group")]
+                      for q in ("long_wave", "phase", "group", "field_fit", "front")]
 
 
 def speed_table(table):
@@ -142,6 +194,22 @@ def prediction_table(table):
     ok = table[table.status == "ok"]
     cols = ["series", *PREDICTION_COLUMNS]
     return ok[[c for c in cols if c in ok.columns]].reset_index(drop=True)
+
+
+def dispersion_gap_table(table):
+    """Measured minus propagated-field prediction [percentage points], per estimator and
+    direction, for the cases that have one."""
+    ok = table[table.status == "ok"]
+    rows = []
+    for _, r in ok.iterrows():
+        row = {"series": r.series}
+        for d in W.DIRECTIONS:
+            for est, pred in (("field", "field_fit"), ("front", "front")):
+                row[f"{est}_{d}_pp"] = 100.0 * (r.get(f"{est}_speed_rel_{d}", math.nan)
+                                                - r.get(f"predicted_{pred}_rel_{d}", math.nan))
+        if any(math.isfinite(v) for k, v in row.items() if k != "series"):
+            rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def snapshot_table(table, scene):
@@ -188,6 +256,7 @@ def report(study, table, results, out_dir):
     write_table(snapshot_table(table, scene), out_dir / "snapshots")
     pred = prediction_table(table)
     write_table(pred, out_dir / "predictions")
+    gap = dispersion_gap_table(table)
     figure_peaks(table, scene, out_dir)
     overall, vlines = claim_verdict(table)
     claim = paper_claims()[CLAIM]
@@ -224,7 +293,17 @@ def report(study, table, results, out_dir):
         f"peak |k| = sqrt(2) / w = {peak_wavenumber(scene):.2f} 1/m (SPH: the 2-D lattice "
         "relation, docs/sph-dispersion.md; FDTD: its von Neumann relation, docs/fdtd.md; "
         "k-Wave and the exact series: none; py-pde: not derived here).", "",
+        "A single wavenumber is not what a broadband estimator measures, so the table also "
+        "gives what the two estimators measure on the field the relation itself propagates "
+        "from the initial state (predicted_field_fit_rel_*, predicted_front_rel_*; "
+        "docs/wave-speed.md, \"Propagated-field predictions\"): FDTD's scheme by Fourier "
+        "propagation with its amplification matrices (equal to running it, on a periodic grid "
+        "twice the box), SPH's lattice relation mode by mode on the particle lattice, sampled "
+        "as a run's particles are. The gap to the measured speeds is in the last table.", "",
         markdown_table(pred) if not pred.empty else "(no finished cases)", "",
+        "Measured minus propagated-field prediction, per estimator and direction "
+        "(percentage points):", "",
+        markdown_table(gap) if not gap.empty else "(no case with a propagated field)", "",
         "![peak radius](peak_radius.png)", "",
         "Each snapshot on its own and the peak radii: [snapshots.md](snapshots.md).", "",
     ]
