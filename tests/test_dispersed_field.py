@@ -3,6 +3,7 @@ propagation with FDTD's amplification matrices equals running the scheme; FDTD's
 speed on the 2-D pulse equals what the same estimators give on its dispersion-propagated field;
 the continuum propagation is the exact solution, on which the estimators give c; the SPH
 lattice relation is evaluated at arbitrary wave vectors where the pulse carries its energy."""
+import dataclasses
 import math
 from pathlib import Path
 
@@ -29,6 +30,15 @@ def scene():
     return load_scene(SCENE)
 
 
+@pytest.fixture(scope="module")
+def sparse_scene(scene):
+    """The scene at 0.04 ms and the four front times 0.08 - 0.14 ms (the estimators' cost
+    halved; the late snapshots add only field-fit points far from the centre)."""
+    snaps = (scene.snapshots[1],) + tuple(scene.snapshots[3:7])
+    assert len(W.front_times(scene, snaps, scene.medium.c)) == 4
+    return dataclasses.replace(scene, snapshots=snaps)
+
+
 @pytest.mark.parametrize("steps", [21, 30])
 def test_fourier_propagation_equals_the_fdtd_scheme(steps):
     n, c, rho0 = 32, 1.0, 1.3
@@ -51,7 +61,8 @@ def test_fourier_propagation_equals_the_fdtd_scheme(steps):
         assert np.abs(v_fft.reshape(-1, 2) - v_run).max() < 1e-12 * np.abs(v_run).max()
 
 
-def test_fdtd_speed_matches_its_own_dispersion_on_this_grid(scene):
+def test_fdtd_speed_matches_its_own_dispersion_on_this_grid(sparse_scene):
+    scene = sparse_scene
     settings = {"dx": 1.875e-3, "guard_interval": 100}
     run = fdtd.run(scene, settings)
     predicted = D.fdtd_field(scene, settings)
@@ -74,7 +85,8 @@ def test_fdtd_speed_matches_its_own_dispersion_on_this_grid(scene):
     assert all(-0.02 < v < -0.005 for v in measured.values())
 
 
-def test_continuum_propagation_is_the_exact_solution(scene):
+def test_continuum_propagation_is_the_exact_solution(sparse_scene):
+    scene = sparse_scene
     c = scene.medium.c
     field = D.continuum_field(scene, 1.875e-3)
     _, pts = common_grid(scene)

@@ -33,10 +33,9 @@ def fdtd_amplification(shape, courant, steps, first=0):
     theta = _thetas(shape)
     eye = np.broadcast_to(np.eye(1 + len(shape)), theta.shape[:-1] + (1 + len(shape),) * 2)
     total = np.array(eye, dtype=complex)
-    s = first
-    if steps > 0 and s % 2 == 1:                      # an odd start: its backward step alone
+    if steps > 0 and first % 2 == 1:                  # an odd start: its backward step alone
         total = fdtd_dispersion.step_matrix(theta, courant, 0) @ total
-        s, steps = s + 1, steps - 1
+        steps -= 1
     cycles, tail = divmod(steps, 2)
     if cycles:
         total = np.linalg.matrix_power(fdtd_dispersion.cycle_matrix(theta, courant),
@@ -147,20 +146,20 @@ def continuum_omega2(k, c):
 
 
 def _lattice_state(scene, spacing):
-    """Cell-centred periodic lattice PAD_FACTOR times the box: axes, the box's first index,
-    and the initial (v0, p0) on it."""
+    """Cell-centred periodic lattice PAD_FACTOR times the box: its axes and the initial
+    (v0, p0) on it."""
     cells = [int(round(L / spacing)) for L in scene.length]
-    axes, first = _padded_nodes(scene.lower, spacing, cells, 0.5)
+    axes, _ = _padded_nodes(scene.lower, spacing, cells, 0.5)
     shape = tuple(len(a) for a in axes)
     v, p = scene.initial.fields(_mesh(axes), scene)
     p = np.broadcast_to(np.asarray(p, float), (len(v),)).reshape(shape)
-    return axes, first, np.asarray(v, float).reshape(shape + (scene.dim,)), p
+    return axes, np.asarray(v, float).reshape(shape + (scene.dim,)), p
 
 
 def propagated_pressure(scene, spacing, omega2_of_k, times=None):
     """(axes, [p (shape) per time]) of the scene's initial state propagated with omega^2(k) on a
     cell-centred periodic lattice of the given spacing, PAD_FACTOR times the box."""
-    axes, _, v0, p0 = _lattice_state(scene, spacing)
+    axes, v0, p0 = _lattice_state(scene, spacing)
     k = _wave_vectors(p0.shape, spacing)
     times = scene.snapshots if times is None else times
     return axes, scalar_pressure(v0, p0, k, omega2_of_k(k), times, scene.medium.rho0,
@@ -185,7 +184,6 @@ def sph_field(scene, settings, omega2_of_k=None):
     snaps = [Snapshot(t, x, f[idx].copy(), np.zeros_like(x), dict(extra))
              for t, f in zip(scene.snapshots, fields)]
     return Result(method="sph", scene=scene.name, settings=dict(settings), snapshots=snaps)
-
 
 
 def continuum_field(scene, spacing, margin=4):

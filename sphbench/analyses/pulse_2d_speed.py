@@ -39,7 +39,10 @@ def peak_wavenumber(scene):
 def propagated_field(case, scene):
     """A Result holding the field the case's linear dispersion relation predicts, before any
     reflection (`_dispersed_field`): FDTD's scheme by Fourier propagation, SPH's lattice
-    relation (uncorrected kernels only); None for the other methods."""
+    relation (uncorrected kernels only); None for the other methods and for several media
+    (the relations here are for one)."""
+    if scene.media:
+        return None
     if case.method == "sph" and not case.settings.get("gradient_correction"):
         return _dispersed_field.sph_field(scene, case.settings)
     if case.method == "fdtd":
@@ -103,7 +106,8 @@ def _field_fit(scene, fields, pts, masks):
 
 def _sample(scene, result, pts, rays):
     """The result's pressure at the common points (one array per snapshot) and along each ray
-    ({direction: {t: p}}), with one interpolation per snapshot for all of them."""
+    ({direction: {t: p}}), with one interpolator per snapshot for all of them (a grid
+    method's spline is built once; every point is sampled on its own either way)."""
     fields, along = [], {name: {} for name in rays}
     for t in scene.snapshots:
         parts = [(name, rays[name][t][0]) for name in rays if t in rays[name]]
