@@ -45,15 +45,17 @@ def fdtd_amplification(shape, courant, steps, first=0):
     return total
 
 
-def fdtd_periodic(p, v, rho0, c, courant, steps, first=0):
+def fdtd_periodic(p, v, rho0, c, courant, steps, first=0, amplification=None):
     """FDTD's state after `steps` steps on a periodic node grid, by Fourier propagation:
-    p (shape), v (shape..., dim) on the nodes ('ij' axes) -> (p, v)."""
+    p (shape), v (shape..., dim) on the nodes ('ij' axes) -> (p, v). amplification: the
+    matrices of `fdtd_amplification` for these arguments, if already at hand."""
     p, v = np.asarray(p, float), np.asarray(v, float)
     dim = p.ndim
     axes = tuple(range(dim))
     q = np.concatenate([(p / (rho0 * c))[..., None], v], axis=-1)     # the scaled state
     q_hat = np.fft.fftn(q, axes=axes)
-    g = fdtd_amplification(p.shape, courant, steps, first)
+    g = (fdtd_amplification(p.shape, courant, steps, first) if amplification is None
+         else amplification)
     q = np.real(np.fft.ifftn(np.einsum("...ab,...b->...a", g, q_hat), axes=axes))
     return q[..., 0] * rho0 * c, q[..., 1:]
 
@@ -90,8 +92,12 @@ def fdtd_field(scene, settings):
     box = tuple(slice(f, f + m) for f, m in zip(first, grid.n))
     snaps, step, rho0 = [], 0, scene.medium.rho0
     wanted = set(scene.snapshots)
+    made = {}                        # equal intervals share their matrices
     for t1, m, h, _, _ in plan_steps(sorted(wanted | {scene.t_end}), dt):
-        p, v = fdtd_periodic(p, v, rho0, c, c * h / dx, m, step)
+        key = (m, h, step % 2)
+        if key not in made:
+            made[key] = fdtd_amplification(shape, c * h / dx, m, step)
+        p, v = fdtd_periodic(p, v, rho0, c, c * h / dx, m, step, made[key])
         step += m
         if t1 in wanted:
             snaps.append(Snapshot(t1, grid.points(), p[box].ravel().copy(),
