@@ -282,7 +282,9 @@ def _speed_and_wall_lines(out_dir):
                 f"predicts {_pct(pr.get(f'predicted_long_wave_rel_{d}', math.nan))} long-wave, "
                 f"{_pct(pr.get(f'predicted_phase_rel_{d}', math.nan))} phase and "
                 f"{_pct(pr.get(f'predicted_group_rel_{d}', math.nan))} group speed at the "
-                "pulse's spectral peak")
+                "pulse's spectral peak, and the same two estimators on the field it propagates "
+                f"give field fit {_pct(pr.get(f'predicted_field_fit_rel_{d}', math.nan))}, front "
+                f"{_pct(pr.get(f'predicted_front_rel_{d}', math.nan))}")
         lines += [f"- Speed before any reflection ({r.series}, from "
                   f"[{SPEED_REPORT}/speeds.csv](../{SPEED_REPORT}/speeds.csv) and "
                   f"[predictions.csv](../{SPEED_REPORT}/predictions.csv); per snapshot: "

@@ -243,7 +243,7 @@ def figure_peaks(table, scene, out_dir):
             ax.plot(np.array(ts) * 1e3, np.array(rad) - c * np.array(ts) * 1e3, "o-",
                     label=r.series, ms=3)
         ax.set_xlabel("time t [ms]")
-        ax.set_title(f"peak of |p| along the {name}")
+        ax.set_title(f"peak of |p| along the {W.DIRECTION_NAMES[name]}")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel(f"peak radius - c t [mm] (c = {c:.2f} m/s)")
     axes[1].legend(fontsize=7)
