@@ -1,7 +1,7 @@
 """The `sphbench` program: run one scene, run a study, benchmark, list scenes and settings.
 
 Exit codes: 0 done, 2 bad input (ConfigError, usage) or missing component, 3 unstable run,
-130 interrupted.
+130 interrupted (Ctrl-C), 143 terminated (SIGTERM). Warnings print as one line.
 """
 from __future__ import annotations
 
@@ -9,11 +9,14 @@ import argparse
 import importlib
 import importlib.util
 import json
+import signal
 import sys
+import tempfile
+import warnings
 from pathlib import Path
 
-from . import methods, settings
-from .errors import ConfigError, UnstableRunError
+from . import __version__, methods, settings
+from .errors import ConfigError, Terminated, UnstableRunError
 
 _RUN_FILES = ("meta.json", "probes.csv", "diagnostics.csv", "scene.json")
 
@@ -48,6 +51,38 @@ def _check_overrides(method, overrides):
                                                    f"look like {method}.key=value")
 
 
+def writable_dir(path, option):
+    """Create directory `path` if needed and prove a file can be written in it, so that an
+    unusable output place is reported before any work, not after it."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(option, option.lstrip("-"), str(path), "exists and is not a directory")
+    blocker = next((a for a in path.parents if a.exists() and not a.is_dir()), None)
+    if blocker is not None:
+        raise ConfigError(option, option.lstrip("-"), str(path),
+                          f"cannot be a directory: {blocker} is a file")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise ConfigError(option, option.lstrip("-"), str(path),
+                          f"cannot write there: {exc.strerror or exc}; choose a writable "
+                          "directory") from None
+    return path
+
+
+def writable_file(path, option):
+    """`path` must name a file (not a directory) in a directory that can be written."""
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(option, option.lstrip("-"), str(path),
+                          "is a directory; give a file name, e.g. "
+                          f"{path / 'bench.md'}")
+    writable_dir(path.parent, option)
+    return path
+
+
 def _prepare_out(out, force):
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -60,11 +95,11 @@ def _prepare_out(out, force):
         # Only a previous run's own files are removed, never anything else.
         if p.name in _RUN_FILES or (p.name.startswith("snapshot_") and p.suffix == ".npz"):
             p.unlink()
-    return out
+    return writable_dir(out, "--out")
 
 
 def cmd_run(args):
-    from .result import ensure_saved, mark_unstable, write_scene
+    from .result import ensure_saved, mark_stopped, mark_unstable, write_scene
     from .scene import load_scene
 
     scene = load_scene(args.scene)
@@ -82,6 +117,11 @@ def cmd_run(args):
     except UnstableRunError as exc:
         # Keep the partial run readable (meta.json with status "unstable") before exiting 3.
         mark_unstable(out, args.method, scene, resolved, str(exc))
+        raise
+    except KeyboardInterrupt as exc:
+        what = "SIGTERM" if isinstance(exc, Terminated) else "Ctrl-C (KeyboardInterrupt)"
+        mark_stopped(out, args.method, scene, resolved, f"interrupted by {what}", "interrupted")
+        args.interrupted_run = out
         raise
     ensure_saved(out, result)
     write_scene(out, scene)
@@ -107,6 +147,11 @@ def find_study(name_or_path):
     p = Path(name_or_path)
     if p.is_file():
         return p
+    if p.parent != Path("."):
+        # A path says which file; running a same-named study from studies/ would be a surprise.
+        raise ConfigError("<study>", "study", name_or_path,
+                          "no such file (only a bare name, e.g. smoothing-length-reduced, "
+                          "is looked up in studies/)")
     name = p.name[:-5] if p.name.endswith(".toml") else p.name
     tried = []
     for d in [Path.cwd() / "studies", repo_root() / "studies"]:
@@ -121,9 +166,12 @@ def find_study(name_or_path):
 
 
 def cmd_study(args):
+    from .study.cache import cache_root
     from .study.run import run_study
 
     path = find_study(args.study)
+    writable_dir(args.reports, "--reports")
+    writable_dir(cache_root(args.cache), "--cache")
     table = run_study(path, reports_dir=args.reports, cache_dir=args.cache,
                       progress=not args.no_progress, only=args.only,
                       retry_failed=args.retry_failed)
@@ -156,23 +204,47 @@ def cmd_bench(args):
         print("sphbench: bench is not available in this installation "
               f"(module {BENCH_COMMAND} is missing)", file=sys.stderr)
         return 2
+    if args.out is not None:
+        writable_file(args.out, "--out")
     rc = importlib.import_module(BENCH_COMMAND).main(args)
     return int(rc or 0)
+
+
+def _scene_files(paths):
+    """Scene files named on the command line (files, or directories of *.toml), else every
+    studies/scenes/*.toml here and in the repository."""
+    if not paths:
+        return sorted({f for d in _search_dirs("studies/scenes") for f in d.glob("*.toml")})
+    files = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            files += sorted(p.glob("*.toml"))
+        else:
+            files.append(p)          # a missing file is reported by load_scene
+    return files
 
 
 def cmd_scenes(args):
     from .scene import load_scene
 
-    files = sorted({f for d in _search_dirs("studies/scenes") for f in d.glob("*.toml")})
+    files = _scene_files(args.paths)
     if not files:
-        print("no scene files found under studies/scenes/")
+        where = ", ".join(args.paths) if args.paths else "studies/scenes/"
+        print(f"no scene files found under {where}")
+    invalid = 0
     for f in files:
         try:
             s = load_scene(f)
             print(f"{f}: {s.name} ({s.dim}-D, effects: {', '.join(s.effects) or 'none'}) "
                   f"{s.description}")
         except ConfigError as exc:
-            print(f"{f}: INVALID: {exc}")
+            invalid += 1
+            print(f"sphbench: error: invalid scene: {exc}", file=sys.stderr)
+    if invalid:
+        # Listing is also validation: a scene that cannot run is an error, not a footnote.
+        print(f"sphbench: error: {invalid} of {len(files)} scene files are invalid",
+              file=sys.stderr)
+        return 2
     return 0
 
 
@@ -209,8 +281,19 @@ def _allowed(opt):
 # Parser and entry point
 
 
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="sphbench", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"sphbench {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     r = sub.add_parser("run", help="run one method on one scene",
@@ -243,7 +326,8 @@ def build_parser():
                        description="Measure cost against problem size.")
     b.add_argument("--dims", nargs="*", type=int, default=[1, 2, 3], choices=(1, 2, 3),
                    help="SPH lattice dimensions (none: skip the SPH throughput table)")
-    b.add_argument("--max-particles", type=int, default=1_000_000)
+    b.add_argument("--max-particles", type=_positive_int, default=1_000_000, metavar="N",
+                   help="largest SPH lattice to time (default: 1000000)")
     b.add_argument("--effects", action="store_true", help="also time each physical effect")
     b.add_argument("--scaling", action="store_true",
                    help="also time SPH and FDTD per step on 26^3 ... 151^3 (paper Fig. 9)")
@@ -253,7 +337,10 @@ def build_parser():
     b.set_defaults(func=cmd_bench)
 
     sc = sub.add_parser("scenes", help="list the scene files",
-                        description="List and validate the scenes under studies/scenes/.")
+                        description="List and validate scene files; exit 2 if any is "
+                                    "invalid.")
+    sc.add_argument("paths", nargs="*", metavar="PATH",
+                    help="scene files or directories of them (default: studies/scenes/)")
     sc.set_defaults(func=cmd_scenes)
 
     st = sub.add_parser("settings", help="print a method's settings schema",
@@ -263,6 +350,27 @@ def build_parser():
     return p
 
 
+def _interrupted_text(args):
+    if args.command == "run":
+        out = getattr(args, "interrupted_run", None)
+        if out is None:
+            return "run interrupted before it started; nothing was written"
+        return (f"run interrupted; the snapshots written so far are kept in {out}/ and its "
+                "meta.json says status \"interrupted\"")
+    if args.command == "study":
+        return "study interrupted; its finished cases are kept in the cache (run it again to go on)"
+    return f"{args.command} interrupted"
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    # One line a user can read, instead of Python's file:line: Category: text form.
+    print(f"sphbench: warning: {message}", file=sys.stderr)
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None):
     parser = build_parser()
     try:
@@ -270,17 +378,25 @@ def main(argv=None):
     except SystemExit as exc:      # --help (0) or a usage error (2): return, do not exit
         return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
     try:
-        return args.func(args)
+        old_term = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:             # not the main thread: leave SIGTERM alone
+        old_term = None
+    try:
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return args.func(args)
     except ConfigError as exc:
         print(f"sphbench: error: {exc}", file=sys.stderr)
         return 2
     except UnstableRunError as exc:
         print(f"sphbench: unstable run: {exc}", file=sys.stderr)
         return 3
-    except KeyboardInterrupt:
-        print("sphbench: interrupted (finished study cases are kept in the cache)",
-              file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        print(f"sphbench: {_interrupted_text(args)}", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
 
 
 if __name__ == "__main__":

@@ -11,3 +11,11 @@ class ConfigError(ValueError):
 
 class UnstableRunError(RuntimeError):
     """A run stopped by a runtime guard; snapshots written before the failure are kept."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into an exception so a run stopped by it is recorded like Ctrl-C."""
+
+
+class SceneWarning(UserWarning):
+    """A scene that can run but is suspicious: outside the validity of a method, or huge."""

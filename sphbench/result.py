@@ -3,7 +3,7 @@
 A run directory holds:
   meta.json           method, scene name, settings, cost (wall_time_s,
                       compile_time_s, steps, dof), diagnostics summary, versions, status
-                      ("ok" | "unstable" | "running"), message, and the list of snapshots
+                      ("ok" | "unstable" | "interrupted" | "running"), message, and the list of snapshots
   snapshot_NNN.npz    t (s), x (N, dim) sample points [m], p (N,) gauge pressure p - p0 [Pa],
                       v (N, dim) [m/s], optional rho, u, m, kind (SPH: density, energy, mass,
                       0 fluid / 1 fixed) and, for each recorded line k,
@@ -69,6 +69,12 @@ def versions():
             "numpy": np.__version__, "numba": numba.__version__, "scipy": scipy.__version__}
 
 
+def current_umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path, writer):
     """Write through `writer(tmp)` to a temporary file in the same directory, then rename it
     over `path`: a reader never sees a half-written file."""
@@ -77,6 +83,8 @@ def atomic_write(path, writer):
     os.close(fd)
     try:
         writer(tmp)
+        # mkstemp makes the file private (0600); a result is an ordinary file of the user's
+        os.chmod(tmp, 0o666 & ~current_umask())
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
@@ -197,8 +205,9 @@ def ensure_saved(out_dir, result):
     writer.finish(result)
 
 
-def mark_unstable(directory, method, scene, settings, message):
-    """Record a guard-stopped run: status "unstable", the snapshots it had written, the message.
+def mark_stopped(directory, method, scene, settings, message, status):
+    """Record a run that did not finish: `status` ("unstable": stopped by a guard;
+    "interrupted": Ctrl-C or SIGTERM), the snapshots it had written, the message.
 
     Whatever meta.json the method wrote is kept; status, message and the snapshot list
     (what is really on disk) are set here.
@@ -211,5 +220,10 @@ def mark_unstable(directory, method, scene, settings, message):
             snaps.append({"t": float(z["t"]), "file": f.name})
     meta = {"method": method, "scene": scene.name, "settings": settings,
             "cost": {}, "versions": versions(), **meta,
-            "status": "unstable", "message": message, "snapshots": snaps}
+            "status": status, "message": message, "snapshots": snaps}
     atomic_write_text(directory / "meta.json", json.dumps(meta, indent=2, default=json_default))
+
+
+def mark_unstable(directory, method, scene, settings, message):
+    """A guard-stopped run: status "unstable" (see `mark_stopped`)."""
+    mark_stopped(directory, method, scene, settings, message, "unstable")

@@ -20,10 +20,12 @@ coordinate along that axis), `width`, `amplitude` [Pa], `direction` = 1 or -1 (d
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import ConfigError, SceneWarning
 from .toml_tables import Table, read_toml
 
 AXES = "xyz"
@@ -32,6 +34,7 @@ PROFILES = ("rest", "gaussian_velocity", "gaussian_pressure", "standing_mode",
             "plane_pulse")
 P0_MATCH = 1e-9        # relative p0 mismatch allowed between media
 HISTORIES = ("step", "sine")
+MAX_TRANSITS = 1e4     # time.end over the sound transit time above which a scene is warned about
 
 
 def side_names(dim):
@@ -236,6 +239,10 @@ class Scene:
         return out
 
 
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def load_scene(path):
     """Read and validate a scene file; every problem raises ConfigError naming file and key."""
     return scene_from_dict(read_toml(path, "scene file"), str(path))
@@ -341,8 +348,9 @@ def scene_from_dict(data, source="<scene>"):
         rec.fail("probes", probes, "must be a list of points")
     for pt in probes:
         if (not isinstance(pt, list) or len(pt) != dim
+                or not all(_is_number(v) for v in pt)
                 or not all(lower[a] <= pt[a] <= upper[a] for a in range(dim))):
-            rec.fail("probes", probes, f"each probe must be a list of {dim} coordinates inside "
+            rec.fail("probes", probes, f"each probe must be a list of {dim} numbers inside "
                                        f"the domain {list(lower)} .. {list(upper)}")
     probes = tuple(tuple(float(v) for v in pt) for pt in probes)
     lines = []
@@ -357,10 +365,64 @@ def scene_from_dict(data, source="<scene>"):
     rec.finish()
     root.finish()
 
-    return Scene(name=name, description=description, dim=dim, lower=lower, upper=upper,
-                 medium=medium, initial=Initial(profile, params), walls=walls,
-                 pistons=tuple(pistons), t_end=t_end, snapshots=snaps, probes=probes,
-                 lines=tuple(lines), source=source, raw=data, media=media)
+    scene = Scene(name=name, description=description, dim=dim, lower=lower, upper=upper,
+                  medium=medium, initial=Initial(profile, params), walls=walls,
+                  pistons=tuple(pistons), t_end=t_end, snapshots=snaps, probes=probes,
+                  lines=tuple(lines), source=source, raw=data, media=media)
+    _check_physics(scene, ini)
+    return scene
+
+
+def _check_physics(scene, ini):
+    """Refuse scenes that cannot mean anything; warn about those outside the validity of
+    linear acoustics or absurdly long (sphbench.errors.SceneWarning, naming the number)."""
+    prm = scene.initial.params
+    if "center" in prm:
+        # A pulse centred outside the domain starts (almost) all outside it: an empty run.
+        center = prm["center"] if isinstance(prm["center"], tuple) else None
+        axes = range(scene.dim) if center is not None else [prm["axis"]]
+        for a in axes:
+            c = center[a] if center is not None else prm["center"]
+            if not scene.lower[a] <= c <= scene.upper[a]:
+                ini.fail("center", list(center) if center is not None else c,
+                         f"the pulse centre must lie inside the domain: {AXES[a]} = {c:g} is "
+                         f"outside {scene.lower[a]:g} .. {scene.upper[a]:g}")
+    travel, last = [0.0] * scene.dim, {}
+    for i, pst in enumerate(scene.pistons):
+        mach = abs(pst.v0) / scene.medium.c
+        if mach >= 1.0:
+            warnings.warn(SceneWarning(
+                f"{scene.source}: key 'sources[{i}].v0' = {pst.v0:g}: piston Mach number "
+                f"|v0| / c = {mach:.3g} >= 1 (c = {scene.medium.c:.4g} m/s); the piston outruns "
+                "its own sound waves, outside linear acoustics: linear methods and exact "
+                "solutions (fdtd, kwave, pypde, exact) do not describe this scene"), stacklevel=3)
+        travel[pst.axis] += _max_inward_travel(pst, scene.t_end)
+        last[pst.axis] = (i, pst)
+    for a, (i, pst) in last.items():
+        if travel[a] >= scene.length[a]:
+            # the piston face would pass through all the gas (or meet the opposite piston)
+            raise ConfigError(scene.source, f"sources[{i}].v0", pst.v0,
+                              f"the piston(s) on the {AXES[a]} axis move {travel[a]:.4g} m "
+                              f"into the domain by time.end = {scene.t_end:g} s, across its "
+                              f"whole length {scene.length[a]:.4g} m: lower v0 or time.end")
+    transit = max(scene.length) / scene.c_max
+    transits = scene.t_end / transit
+    if transits > MAX_TRANSITS:
+        warnings.warn(SceneWarning(
+            f"{scene.source}: key 'time.end' = {scene.t_end:g}: {transits:.3g} sound transit "
+            f"times of the domain (L / c = {transit:.3g} s; more than {MAX_TRANSITS:g} is "
+            "suspicious): an explicit method needs at least that many times its cells "
+            "across the domain in steps"), stacklevel=3)
+
+
+def _max_inward_travel(piston, t_end):
+    """Largest distance the piston face moves into the domain during [0, t_end]."""
+    tau = max(t_end - piston.t_start, 0.0)
+    if piston.history == "step":
+        return max(piston.v0, 0.0) * tau
+    w = 2 * np.pi * piston.frequency
+    # v0 (1 - cos w tau) / w: largest at w tau = pi (if reached); v0 < 0 withdraws only
+    return max(piston.v0, 0.0) * (2.0 if w * tau >= np.pi else 1.0 - np.cos(w * tau)) / w
 
 
 def _read_media(root, source, dim, lower, upper, medium):

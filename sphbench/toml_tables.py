@@ -18,7 +18,16 @@ def read_toml(path, what):
     if not path.is_file():
         raise ConfigError(str(path), "<file>", str(path), f"{what} does not exist")
     try:
-        return tomllib.loads(path.read_text())
+        text = path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise ConfigError(str(path), "<file>", str(path),
+                          f"{what} cannot be read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        # TOML is UTF-8 text; a binary file (or another encoding) is not a scene or study
+        raise ConfigError(str(path), "<file>", str(path), f"not a {what} (TOML is UTF-8 text; "
+                          f"byte {exc.start} is 0x{exc.object[exc.start]:02x})") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(str(path), "<file>", str(path), f"not valid TOML: {exc}") from None
 

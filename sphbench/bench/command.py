@@ -4,15 +4,31 @@ from __future__ import annotations
 
 import pandas as pd
 
+from ..errors import ConfigError
 from ..report import markdown_table, write_text
 from .scaling import scaling_table
 from .throughput import SIZES, effects_table, grid_methods_table, time_rhs
+
+
+def _check_something_to_measure(args, dims, nmax):
+    """A benchmark that would time nothing is a mistake in its options, not a result."""
+    if any(getattr(args, flag, False) for flag in ("effects", "scaling", "grids")):
+        return
+    if not dims:
+        raise ConfigError("--dims", "dims", [], "no SPH dimensions and no --effects, "
+                          "--scaling or --grids: nothing to measure")
+    smallest = min(SIZES[d][0] for d in dims)
+    if nmax < smallest:
+        raise ConfigError("--max-particles", "max_particles", nmax,
+                          f"below the smallest lattice of --dims {' '.join(map(str, dims))} "
+                          f"({smallest:,d} particles): nothing to measure")
 
 
 def main(args):
     dims = getattr(args, "dims", None)
     dims = [1, 2, 3] if dims is None else dims
     nmax = getattr(args, "max_particles", None) or 1_000_000
+    _check_something_to_measure(args, dims, nmax)
     rows = []
     for dim in dims:
         for n in SIZES[dim]:

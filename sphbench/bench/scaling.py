@@ -190,7 +190,7 @@ def run_study(path, reports_dir="reports", cache_dir=None, progress=True, only=N
         if col not in table:
             table[col] = math.nan
     summ = summarise(table, study)
-    out_dir = Path(reports_dir) / study.name
+    out_dir = report_dir(reports_dir, study.name, only)
     csv_path, _ = write_table(table, out_dir / "results")
     analysis.report(study, table, summ, out_dir)
     table.attrs.update(report_dir=str(out_dir), results_csv=str(csv_path), ran=ran,

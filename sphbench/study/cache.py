@@ -22,10 +22,12 @@ import json
 import os
 import shutil
 import tempfile
+import warnings
+import zipfile
 from pathlib import Path
 
 from .. import methods
-from ..result import atomic_write_text, json_default, read_meta
+from ..result import current_umask, atomic_write_text, json_default, load_result, read_meta
 
 CACHE_ENV = "SPHBENCH_CACHE"
 PACKAGE = "sphbench"
@@ -162,7 +164,8 @@ def new_entry(root, key):
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=root, prefix=f".tmp-{key[:16]}-"))
-    tmp.chmod(0o755)       # mkdtemp makes it private; cache entries are plain readable dirs
+    # mkdtemp makes it private; cache entries are plain directories, as the umask allows
+    tmp.chmod(0o777 & ~current_umask())
     return tmp
 
 
@@ -188,6 +191,22 @@ def commit(tmp, final, key_record=None):
         shutil.rmtree(tmp, ignore_errors=True)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+# What reading a half-written or corrupted entry raises (np.load of a truncated .npz raises
+# BadZipFile or EOFError; a truncated CSV or JSON raises ValueError).
+DAMAGE_ERRORS = (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile)
+
+
+def load_entry(final):
+    """The run stored in entry `final`, or None when a file of it cannot be read: the entry is
+    reported (a warning naming it) and the caller runs the case again, replacing it."""
+    try:
+        return load_result(final)
+    except DAMAGE_ERRORS as exc:
+        warnings.warn(f"damaged cache entry {final}: {type(exc).__name__}: {exc}; "
+                      "running that case again", stacklevel=2)
+        return None
 
 
 def discard(tmp):

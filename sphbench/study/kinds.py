@@ -32,7 +32,7 @@ def benchmark_kind(path):
     an unreadable file, which the case-study loader reports)."""
     try:
         data = tomllib.loads(Path(path).read_text())
-    except (OSError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return None
     if "benchmark" not in data:
         return None

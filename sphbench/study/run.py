@@ -11,7 +11,9 @@ to the module registered for its kind, which this runner does not import by name
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
+import re
 import sys
 import warnings
 from dataclasses import dataclass, field
@@ -24,7 +26,7 @@ from ..errors import ConfigError, UnstableRunError
 from ..report import write_table
 from ..result import ensure_saved, load_result, mark_unstable, read_meta, write_scene
 from . import kinds
-from .cache import cache_root, commit, discard, key_inputs, new_entry
+from .cache import cache_root, commit, discard, key_inputs, load_entry, new_entry
 from .load import load_study, method_module
 
 COST_COLUMNS = ("wall_time_s", "compile_time_s", "steps", "dof")
@@ -45,12 +47,14 @@ def _key_record(case):
 
 def _cached(final, retry_failed):
     meta = read_meta(final)
+    if meta is None and final.exists():
+        warnings.warn(f"damaged cache entry {final}: meta.json missing or unreadable; "
+                      "running that case again", stacklevel=2)
     status = (meta or {}).get("status")
     if status == "ok":
-        try:
-            result = load_result(final)
-        except (OSError, KeyError, ValueError):
-            return None        # damaged entry: run again
+        result = load_entry(final)
+        if result is None:
+            return None        # damaged entry (reported): run again, commit replaces it
         return Outcome("ok", "", result, dict(result.cost))
     if status == "unstable" and not retry_failed:
         return Outcome("unstable", meta.get("message", ""), None, dict(meta.get("cost") or {}))
@@ -95,6 +99,18 @@ def select(study, only=None):
     series = tuple(s for s in study.series if s.label in only)
     cases = tuple(c for c in study.cases if c.series in only)
     return dataclasses.replace(study, series=series, cases=cases)
+
+
+def report_dir(reports_dir, name, only=None):
+    """reports/<name>/ for the whole study; reports/<name>/only-<label>+<label>/ for a run
+    restricted by `only`, so a partial run never overwrites the full report."""
+    base = Path(reports_dir) / name
+    if not only:
+        return base
+    labels = "+".join(re.sub(r"[^A-Za-z0-9._-]", "_", label) for label in sorted(set(only)))
+    if len(labels) > 80:      # many labels: a short stable name instead of a huge path
+        labels = hashlib.sha256(labels.encode()).hexdigest()[:12]
+    return base / f"only-{labels}"
 
 
 def _progress_enabled(progress):
@@ -148,7 +164,8 @@ def run_study(path, reports_dir="reports", cache_dir=None, progress=True, only=N
     """Run (or load from the cache) every case, write reports/<name>/, return the results table.
 
     The table's `attrs` hold report_dir, results_csv and the counts ran / cached / failed.
-    With `only`, the table and report cover just those series (and overwrite the full report).
+    With `only`, the table and report cover just those series and go to
+    reports/<name>/only-<labels>/ (`report_dir`), leaving the full report as it was.
     A study file with a [benchmark] table goes to its kind's module (sphbench.study.kinds).
     """
     kind = kinds.benchmark_kind(path)
@@ -159,7 +176,7 @@ def run_study(path, reports_dir="reports", cache_dir=None, progress=True, only=N
     outcomes = run_cases(study.cases, cache_dir, progress, retry_failed)
     table = build_table(study, study.cases, outcomes, analysis)
     results = {c.key: o.result for c, o in zip(study.cases, outcomes) if o.status == "ok"}
-    out_dir = Path(reports_dir) / study.name
+    out_dir = report_dir(reports_dir, study.name, only)
     csv_path, _ = write_table(table, out_dir / "results", markdown_drop=("key",))
     analysis.report(study, table, results, out_dir)
     table.attrs.update(report_dir=str(out_dir), results_csv=str(csv_path),
