@@ -79,6 +79,10 @@ def writable_file(path, option):
         raise ConfigError(option, option.lstrip("-"), str(path),
                           "is a directory; give a file name, e.g. "
                           f"{path / 'bench.md'}")
+    blocker = next((a for a in path.parents if a.exists() and not a.is_dir()), None)
+    if blocker is not None:
+        raise ConfigError(option, option.lstrip("-"), str(path),
+                          f"cannot be written: {blocker} is a file, not a directory")
     writable_dir(path.parent, option)
     return path
 
@@ -182,6 +186,9 @@ def cmd_study(args):
         print(f"  failed: {row['series']}: {row['status']}: {row['message']}")
     print(f"results: {a['results_csv']}")
     print(f"report:  {Path(a['report_dir']) / 'report.md'}")
+    if args.only:
+        print(f"(partial: --only {' '.join(args.only)}; the full report in "
+              f"{Path(a['report_dir']).parent}/ is left as it was)")
     return 0
 
 

@@ -389,13 +389,6 @@ def _check_physics(scene, ini):
                          f"outside {scene.lower[a]:g} .. {scene.upper[a]:g}")
     travel, last = [0.0] * scene.dim, {}
     for i, pst in enumerate(scene.pistons):
-        mach = abs(pst.v0) / scene.medium.c
-        if mach >= 1.0:
-            warnings.warn(SceneWarning(
-                f"{scene.source}: key 'sources[{i}].v0' = {pst.v0:g}: piston Mach number "
-                f"|v0| / c = {mach:.3g} >= 1 (c = {scene.medium.c:.4g} m/s); the piston outruns "
-                "its own sound waves, outside linear acoustics: linear methods and exact "
-                "solutions (fdtd, kwave, pypde, exact) do not describe this scene"), stacklevel=3)
         travel[pst.axis] += _max_inward_travel(pst, scene.t_end)
         last[pst.axis] = (i, pst)
     for a, (i, pst) in last.items():
@@ -405,6 +398,15 @@ def _check_physics(scene, ini):
                               f"the piston(s) on the {AXES[a]} axis move {travel[a]:.4g} m "
                               f"into the domain by time.end = {scene.t_end:g} s, across its "
                               f"whole length {scene.length[a]:.4g} m: lower v0 or time.end")
+    # Refusals first, so a refused scene gives one message; warnings after.
+    for i, pst in enumerate(scene.pistons):
+        mach = abs(pst.v0) / scene.medium.c
+        if mach >= 1.0:
+            warnings.warn(SceneWarning(
+                f"{scene.source}: key 'sources[{i}].v0' = {pst.v0:g}: piston Mach number "
+                f"|v0| / c = {mach:.3g} >= 1 (c = {scene.medium.c:.4g} m/s); the piston outruns "
+                "its own sound waves, outside linear acoustics: linear methods and exact "
+                "solutions (fdtd, kwave, pypde, exact) do not describe this scene"), stacklevel=3)
     transit = max(scene.length) / scene.c_max
     transits = scene.t_end / transit
     if transits > MAX_TRANSITS:

@@ -112,7 +112,9 @@ def test_study_by_name_and_path(tmp_path, capsys):
     assert (tmp_path / "reports" / "mini" / "results.md").is_file()
     assert sphbench("study", path, "--cache", "c", "--reports", "r2", "--only", "b") == 0
     assert "1 cases, 0 run, 1 from the cache" in capsys.readouterr().out
-    assert (tmp_path / "r2" / "mini" / "results.csv").is_file()
+    # a partial run's report goes beside the full one, never over it
+    assert (tmp_path / "r2" / "mini" / "only-b" / "results.csv").is_file()
+    assert not (tmp_path / "r2" / "mini" / "results.csv").exists()
 
 
 def test_bench_passes_parsed_options(monkeypatch):

@@ -50,6 +50,7 @@ from ..result import atomic_write_text, read_meta
 from ..study.cache import (PACKAGE_DIR, cache_root, canonical_json, code_hash, code_version,
                            commit, new_entry)
 from ..study.load import read_head
+from ..study.run import report_dir
 from . import points
 from .fits import fit_exponent, fit_memory
 
