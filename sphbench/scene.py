@@ -413,8 +413,8 @@ def _check_physics(scene, ini):
         warnings.warn(SceneWarning(
             f"{scene.source}: key 'time.end' = {scene.t_end:g}: {transits:.3g} sound transit "
             f"times of the domain (L / c = {transit:.3g} s; more than {MAX_TRANSITS:g} is "
-            "suspicious): an explicit method needs at least that many times its cells "
-            "across the domain in steps"), stacklevel=3)
+            "suspicious): an explicit method takes about as many steps per transit as "
+            "there are cells across the domain"), stacklevel=3)
 
 
 def _max_inward_travel(piston, t_end):

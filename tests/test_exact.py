@@ -167,7 +167,7 @@ def test_scene_without_exact_solution_is_refused_before_any_work(tmp_path):
         "medium": {"gamma": 1.4, "rho0": 1.0, "u0": 2.0},
         "initial": {"profile": "gaussian_pressure", "center": [0.5, 0.5], "width": 0.1,
                     "amplitude": 1.0},
-        "walls": {"x_lower": "piston"}, "time": {"end": 1.0},
+        "walls": {"x_lower": "piston"}, "time": {"end": 0.4},
         "sources": [{"type": "piston", "wall": "x_lower", "history": "step", "v0": 1.0}]})
     with pytest.raises(ConfigError) as err:
         exact_method.check(gauss, {"spacing": None})
@@ -184,11 +184,11 @@ def test_scene_without_exact_solution_is_refused_before_any_work(tmp_path):
         scene = scene_from_dict({
             "scene": {"name": "s", "dim": 2}, "domain": {"lower": [0, 0], "upper": [1, 1]},
             "medium": {"gamma": 1.4, "rho0": 1.0, "u0": 2.0}, "initial": {"profile": "rest"},
-            "walls": w, "time": {"end": 1.0},
+            "walls": w, "time": {"end": 0.4},
             "sources": [{"type": "piston", "wall": s, "history": "step", "v0": 1.0}
                         for s in sources]})
         with pytest.raises(ConfigError) as err:
-            exact.pressure(scene, np.zeros((1, 2)), 0.5)
+            exact.pressure(scene, np.zeros((1, 2)), 0.4)
         assert err.value.key == "sources"
 
 
