@@ -52,23 +52,23 @@ def _check_overrides(method, overrides):
 
 
 def writable_dir(path, option):
-    """Create directory `path` if needed and prove a file can be written in it, so that an
-    unusable output place is reported before any work, not after it."""
+    """`path` is a directory, or can be made one, that a file can be written in: checked by
+    writing a temporary file in it or in its nearest existing parent, so that an unusable
+    output place is reported before any work (and nothing is created here)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ConfigError(option, option.lstrip("-"), str(path), "exists and is not a directory")
-    blocker = next((a for a in path.parents if a.exists() and not a.is_dir()), None)
-    if blocker is not None:
+    existing = next(a for a in (path, *path.parents) if a.exists())
+    if not existing.is_dir():
         raise ConfigError(option, option.lstrip("-"), str(path),
-                          f"cannot be a directory: {blocker} is a file")
+                          f"cannot be a directory: {existing} is a file")
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path):
+        with tempfile.TemporaryFile(dir=existing):
             pass
     except OSError as exc:
         raise ConfigError(option, option.lstrip("-"), str(path),
-                          f"cannot write there: {exc.strerror or exc}; choose a writable "
-                          "directory") from None
+                          f"cannot write in {existing}: {exc.strerror or exc}; choose a "
+                          "writable directory") from None
     return path
 
 

@@ -70,7 +70,16 @@ def versions():
 
 
 def current_umask():
-    mask = os.umask(0)
+    """The process umask, read without changing it where Linux shows it (os.umask would set it
+    for a moment, for every thread)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
     os.umask(mask)
     return mask
 
