@@ -398,6 +398,11 @@ def main(argv=None):
     except UnstableRunError as exc:
         print(f"sphbench: unstable run: {exc}", file=sys.stderr)
         return 3
+    except MemoryError as exc:
+        # No size estimate before work yet: at least say what happened, in one line.
+        print(f"sphbench: error: out of memory ({exc or 'MemoryError'}): the problem is too "
+              "large for this machine; lower the resolution or time.end", file=sys.stderr)
+        return 2
     except KeyboardInterrupt as exc:
         print(f"sphbench: {_interrupted_text(args)}", file=sys.stderr)
         return 143 if isinstance(exc, Terminated) else 130

@@ -348,6 +348,16 @@ def test_interrupted_run_is_marked_and_told_in_run_terms(how, rc, tmp_path, caps
     assert ("SIGTERM" if how == "sigterm" else "Ctrl-C") in meta["message"]
 
 
+def test_out_of_memory_is_one_message(tmp_path, capsys, monkeypatch):
+    def run(scene, s, out_dir=None, progress=False):
+        raise MemoryError("Unable to allocate 35.9 GiB for an array")
+    monkeypatch.setattr(fake, "run", run)
+    assert sphbench(*run_args("scenes/tiny.toml", "o")) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sphbench: error: out of memory (Unable to allocate 35.9 GiB")
+    assert err.count("\n") == 1
+
+
 def test_interrupted_study_speaks_of_the_cache(capsys):
     fake.CONTROL["interrupt_on"] = 2
     assert sphbench("study", "mini", "--cache", "c", "--no-progress") == 130
