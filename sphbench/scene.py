@@ -398,7 +398,7 @@ def _check_physics(scene, ini):
                               f"the piston(s) on the {AXES[a]} axis move {travel[a]:.4g} m "
                               f"into the domain by time.end = {scene.t_end:g} s, across its "
                               f"whole length {scene.length[a]:.4g} m: lower v0 or time.end")
-    # Refusals first, so a refused scene gives one message; warnings after.
+    # Warnings only after every refusal, so a refused scene gives one message.
     for i, pst in enumerate(scene.pistons):
         mach = abs(pst.v0) / scene.medium.c
         if mach >= 1.0:

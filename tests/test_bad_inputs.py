@@ -84,6 +84,14 @@ def _piston(v0):
     return edit
 
 
+def _sine_piston(v0, frequency):
+    def edit(d):
+        d["walls"]["x_lower"] = "piston"
+        d["sources"] = [{"type": "piston", "wall": "x_lower", "history": "sine", "v0": v0,
+                         "frequency": frequency}]
+    return edit
+
+
 def _pulse(center):
     def edit(d):
         d["initial"] = {"profile": "plane_pulse", "center": center, "width": 0.05,
@@ -166,6 +174,8 @@ CASES = {
     "piston crossing the domain": (
         _bad_scene(_piston(2000.0)),
         ["sources[0].v0", "move 2 m", "whole length 1 m"]),
+    "sine piston crossing the domain": (        # 2 v0 / (2 pi f) = 1.59 m
+        _bad_scene(_sine_piston(5000.0, 1000.0)), ["sources[0].v0", "move 1.592 m"]),
 }
 
 
