@@ -50,6 +50,7 @@ from ..result import atomic_write_text, read_meta
 from ..study.cache import (PACKAGE_DIR, cache_root, canonical_json, code_hash, code_version,
                            commit, new_entry)
 from ..study.load import read_head
+from ..study.run import report_dir
 from . import points
 from .fits import fit_exponent, fit_memory
 
@@ -190,7 +191,7 @@ def run_study(path, reports_dir="reports", cache_dir=None, progress=True, only=N
         if col not in table:
             table[col] = math.nan
     summ = summarise(table, study)
-    out_dir = Path(reports_dir) / study.name
+    out_dir = report_dir(reports_dir, study.name, only)
     csv_path, _ = write_table(table, out_dir / "results")
     analysis.report(study, table, summ, out_dir)
     table.attrs.update(report_dir=str(out_dir), results_csv=str(csv_path), ran=ran,
