@@ -92,8 +92,8 @@ def test_every_size_failing_still_writes_a_report(tmp_path):
         raise RuntimeError(f"scaling point {side}^3 failed: ImportError")
     table = scaling.run_study(ROOT / "studies" / "scaling.toml", measure=measure,
                               reports_dir=tmp_path / "r", cache_dir=tmp_path / "c",
-                              progress=False, only=["26^3", "51^3"])
-    assert list(table.status) == ["failed", "failed"] and table.attrs["failed"] == 2
+                              progress=False)
+    assert (table.status == "failed").all() and table.attrs["failed"] == len(table) == 6
     report = (tmp_path / "r" / "scaling" / "report.md").read_text()
-    assert "26^3 failed: ImportError" in report and "51^3 failed" in report
+    assert "26^3 failed: ImportError" in report and "151^3 failed" in report
     assert not list((tmp_path / "c").glob(".tmp-*"))
