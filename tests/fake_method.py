@@ -55,6 +55,17 @@ def install(monkeypatch):
     CONTROL.update(interrupt_on=None, unstable_h=())
 
 
+def cli_workspace(monkeypatch, tmp_path):
+    """The fake method registered, no cache from the environment, and tmp_path as the working
+    directory with scenes/tiny.toml (SCENE) in it: where the CLI tests run the program."""
+    from sphbench.study import cache
+    install(monkeypatch)
+    monkeypatch.delenv(cache.CACHE_ENV, raising=False)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "scenes").mkdir()
+    (tmp_path / "scenes" / "tiny.toml").write_text(SCENE)
+
+
 def check(scene, s):
     if s["h"] > H_MAX:
         raise ConfigError("<settings>", "fake.h", s["h"], f"must be <= {H_MAX} for this method")

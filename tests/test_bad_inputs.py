@@ -20,7 +20,6 @@ import fake_method as fake
 from sphbench import __version__, cli
 from sphbench.errors import ConfigError, SceneWarning
 from sphbench.scene import MAX_TRANSITS, scene_from_dict
-from sphbench.study import cache
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = tomllib.loads(fake.SCENE)          # 1-D [0, 1] m, c = 376.6 m/s, time.end = 1 ms
@@ -35,11 +34,7 @@ STUDY = ('[study]\nname = "mini"\nscene = "../scenes/tiny.toml"\n'
 
 @pytest.fixture(autouse=True)
 def env(monkeypatch, tmp_path):
-    fake.install(monkeypatch)
-    monkeypatch.delenv(cache.CACHE_ENV, raising=False)
-    monkeypatch.chdir(tmp_path)
-    (tmp_path / "scenes").mkdir()
-    (tmp_path / "scenes" / "tiny.toml").write_text(fake.SCENE)
+    fake.cli_workspace(monkeypatch, tmp_path)
     (tmp_path / "studies").mkdir()
     (tmp_path / "studies" / "mini.toml").write_text(STUDY)
     (tmp_path / "afile").write_text("a file, not a directory\n")

@@ -11,18 +11,13 @@ import pytest
 
 import fake_method as fake
 from sphbench import cli
-from sphbench.study import cache
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(autouse=True)
 def env(monkeypatch, tmp_path):
-    fake.install(monkeypatch)
-    monkeypatch.delenv(cache.CACHE_ENV, raising=False)
-    monkeypatch.chdir(tmp_path)
-    (tmp_path / "scenes").mkdir()
-    (tmp_path / "scenes" / "tiny.toml").write_text(fake.SCENE)
+    fake.cli_workspace(monkeypatch, tmp_path)
 
 
 def sphbench(*argv):

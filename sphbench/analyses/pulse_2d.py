@@ -265,12 +265,13 @@ def _speed_and_wall_lines(out_dir):
     lines = []
     speed_dir, wall_dir = out_dir.parent / SPEED_REPORT, out_dir.parent / WALL_REPORT
     speeds_csv, pred_csv = speed_dir / "speeds.csv", speed_dir / "predictions.csv"
-    r = paper_row(pd.read_csv(speeds_csv)) if speeds_csv.exists() else None
+    speeds = pd.read_csv(speeds_csv) if speeds_csv.exists() else None
+    r = paper_row(speeds) if speeds is not None else None
     if r is None:
         lines.append(f"- No wave-speed table of SPH at the paper's settings in {speeds_csv} "
                      f"(`sphbench study {SPEED_REPORT}` writes it).")
     else:
-        overall, vlines = claim_verdict(pd.read_csv(speeds_csv))
+        overall, vlines = claim_verdict(speeds)
         pred = pd.read_csv(pred_csv) if pred_csv.exists() else pd.DataFrame()
         pr = pred[pred.series == r.series].iloc[0] if not pred.empty and \
             (pred.series == r.series).any() else {}
