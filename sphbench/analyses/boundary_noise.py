@@ -145,7 +145,7 @@ def figure_plane(scene, table, results, out_path):
     plateau = scene.medium.impedance * scene.pistons[0].v0
     nrow, ncol = len(ok), len(scene.snapshots)
     # the same limits on every panel, set by hand: sharex/sharey over this many panels makes
-    # matplotlib re-sync every sibling's limits and ticks on each draw (3x slower)
+    # matplotlib re-sync every sibling's limits and ticks on each draw (about 2x slower)
     fig, ax = plt.subplots(nrow, ncol, figsize=(2.2 * ncol + 1.5, 1.3 * nrow + 1),
                            squeeze=False)
     vert = scene.dim - 1
