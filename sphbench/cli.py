@@ -102,11 +102,27 @@ def _prepare_out(out, force):
     return writable_dir(out, "--out")
 
 
+def find_scene(name_or_path):
+    """A path to an existing file, or NAME -> studies/scenes/NAME.toml (here, then the
+    repository); anything else is left to load_scene, which names what is wrong."""
+    p = Path(name_or_path)
+    if p.exists() or p.parent != Path(".") or not name_or_path:
+        return p
+    name = p.name[:-5] if p.name.endswith(".toml") else p.name
+    for d in _search_dirs("studies/scenes"):
+        if (d / f"{name}.toml").is_file():
+            return d / f"{name}.toml"
+    known = sorted({f.stem for d in _search_dirs("studies/scenes") for f in d.glob("*.toml")})
+    raise ConfigError("<scene>", "scene", name_or_path,
+                      f"no such scene file, and no scene of that name in studies/scenes/ "
+                      f"(known: {', '.join(known) or 'none'})")
+
+
 def cmd_run(args):
     from .result import ensure_saved, mark_stopped, mark_unstable, write_scene
     from .scene import load_scene
 
-    scene = load_scene(args.scene)
+    scene = load_scene(find_scene(args.scene))
     overrides = args.set or []
     _check_overrides(args.method, overrides)
     resolved = settings.resolve(args.method, _settings_layers(args.method, args.settings),
@@ -114,6 +130,16 @@ def cmd_run(args):
     module = methods.get(args.method)
     if hasattr(module, "check"):
         module.check(scene, dict(resolved))
+    from . import budget
+    est = budget.estimate_of(args.method, scene, resolved)
+    if args.dry_run:
+        print(budget.describe(args.method, scene, est, max_memory=args.max_memory,
+                              force=args.force))
+        return 0
+    if args.out is None:
+        raise ConfigError("<command line>", "--out", None, "a run directory to write is "
+                          "required (or --dry-run to only print the size estimate)")
+    budget.check_fits(est, args.method, scene, max_memory=args.max_memory, force=args.force)
     out = _prepare_out(args.out, args.force)
     progress = not args.no_progress and sys.stderr.isatty()
     try:
@@ -174,6 +200,8 @@ def cmd_study(args):
     from .study.run import run_study
 
     path = find_study(args.study)
+    if _plan_study(path, args):
+        return 0
     writable_dir(args.reports, "--reports")
     writable_dir(cache_root(args.cache), "--cache")
     table = run_study(path, reports_dir=args.reports, cache_dir=args.cache,
@@ -190,6 +218,40 @@ def cmd_study(args):
         print(f"(partial: --only {' '.join(args.only)}; the full report in "
               f"{Path(a['report_dir']).parent}/ is left as it was)")
     return 0
+
+
+def _plan_study(path, args):
+    """Size every case the cache does not hold before any runs: refuse one that does not fit
+    (memory, or over an hour without --force); with --dry-run print them all and return True."""
+    from . import budget
+    from .study.plan import plan_cases
+
+    plan = plan_cases(path, args.cache, args.only, args.retry_failed)
+    if plan is None:                  # a benchmark study: its own runner sizes itself
+        return False
+    if args.dry_run:
+        model = budget.load_cost_model()
+        total = 0.0
+        for row in plan:
+            c = row.case
+            if row.cached:
+                print(f"{c.label}: cached")
+                continue
+            total += (model.seconds(c.method, c.scene.dim, row.estimate) or 0.0
+                      if row.estimate is not None else 0.0)
+            print(f"{c.label}: " + budget.describe(c.method, c.scene, row.estimate,
+                                                   max_memory=args.max_memory,
+                                                   force=args.force))
+        runs = sum(not r.cached for r in plan)
+        print(f"{path}: {len(plan)} cases, {len(plan) - runs} cached, {runs} to run, "
+              f"estimated {budget.human_seconds(total)} on this project's reference machine")
+        return True
+    for row in plan:
+        if not row.cached:
+            budget.check_fits(row.estimate, row.case.method, row.case.scene,
+                              max_memory=args.max_memory, force=args.force,
+                              where=f"{path} [{row.case.label}]")
+    return False
 
 
 # ---------------------------------------------------------------------------------------------
@@ -215,6 +277,41 @@ def cmd_bench(args):
         writable_file(args.out, "--out")
     rc = importlib.import_module(BENCH_COMMAND).main(args)
     return int(rc or 0)
+
+
+def cmd_studies(args):
+    """Each study file: its cases, how many the cache holds, the estimated time of the rest."""
+    from . import budget
+    from .study.plan import plan_cases
+
+    if args.paths:
+        files = []
+        for p in map(Path, args.paths):
+            files += sorted(p.glob("*.toml")) if p.is_dir() else [p]
+        files = [(f.stem, f) for f in files]
+    else:      # here first, then the repository's (a same-named one here wins)
+        files = sorted({f.stem: f for d in reversed(_search_dirs("studies"))
+                        for f in d.glob("*.toml")}.items())
+    model, bad = budget.load_cost_model(), 0
+    for name, f in files:
+        try:
+            plan = plan_cases(f, args.cache)
+        except ConfigError as exc:
+            bad += 1
+            print(f"sphbench: error: invalid study: {exc}", file=sys.stderr)
+            continue
+        if plan is None:
+            print(f"{name}: benchmark study (sizes itself; see README)")
+            continue
+        todo = [r for r in plan if not r.cached]
+        secs = sum(model.seconds(r.case.method, r.case.scene.dim, r.estimate) or 0.0
+                   for r in todo if r.estimate is not None)
+        print(f"{name}: {len(plan)} cases, {len(plan) - len(todo)} cached, {len(todo)} to run"
+              + (f", estimated {budget.human_seconds(secs)} (compilation apart)" if todo else ""))
+    if bad:
+        print(f"sphbench: error: {bad} of {len(files)} study files are invalid", file=sys.stderr)
+        return 2
+    return 0
 
 
 def _scene_files(paths):
@@ -263,15 +360,31 @@ def _fmt_default(opt):
 
 
 def cmd_settings(args):
-    from .report import markdown_table
-    import pandas as pd
+    """Each option: name, kind and what is allowed, default, then its doc, wrapped to the
+    terminal (or --markdown: one table per method)."""
+    import shutil
+    import textwrap
 
     chosen = [args.method] if args.method else list(methods.names())
+    width = max(60, min(shutil.get_terminal_size((100, 24)).columns, 120))
     for m in chosen:
-        rows = [{"name": o.name, "kind": o.kind, "default": _fmt_default(o),
-                 "allowed": _allowed(o), "doc": o.doc} for o in settings.schema_of(m)]
-        print(f"## {m}\n")
-        print(markdown_table(pd.DataFrame(rows)))
+        opts = settings.schema_of(m)
+        if args.markdown:
+            from .report import markdown_table
+            import pandas as pd
+            rows = [{"name": o.name, "kind": o.kind, "default": _fmt_default(o),
+                     "allowed": _allowed(o), "doc": o.doc} for o in opts]
+            print(f"## {m}\n")
+            print(markdown_table(pd.DataFrame(rows)))
+            continue
+        print(f"{m}:")
+        for o in opts:
+            head = f"  {m}.{o.name}: {_allowed(o)}; default {_fmt_default(o)}"
+            print(textwrap.fill(head, width, subsequent_indent="      "))
+            if o.doc:
+                print(textwrap.fill(o.doc, width, initial_indent="      ",
+                                    subsequent_indent="      "))
+        print()
     return 0
 
 
@@ -305,13 +418,21 @@ def build_parser():
 
     r = sub.add_parser("run", help="run one method on one scene",
                        description="Run one method on one scene and write a run directory.")
-    r.add_argument("scene", metavar="SCENE", help="scene file (TOML)")
+    r.add_argument("scene", metavar="SCENE",
+                   help="scene file (TOML), or a scene name from studies/scenes/")
     r.add_argument("--method", required=True, choices=methods.names())
     r.add_argument("--settings", metavar="FILE", help="settings file: one [method] table each")
     r.add_argument("--set", action="append", metavar="METHOD.KEY=VALUE",
                    help="override one setting (value read as TOML), e.g. sph.h=1.5e-3; repeatable")
-    r.add_argument("--out", required=True, metavar="DIR", help="run directory to write")
-    r.add_argument("--force", action="store_true", help="replace a previous run in DIR")
+    r.add_argument("--out", metavar="DIR", help="run directory to write")
+    r.add_argument("--force", action="store_true",
+                   help="replace a previous run in DIR; run even when estimated over 1 h")
+    r.add_argument("--dry-run", action="store_true",
+                   help="print the particles or grid points, steps, memory and estimated "
+                        "time; run nothing")
+    r.add_argument("--max-memory", metavar="SIZE",
+                   help="largest memory a run may plan to use, e.g. 8G (default: 90%% of "
+                        "the memory available now)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
 
@@ -327,6 +448,12 @@ def build_parser():
     s.add_argument("--retry-failed", action="store_true",
                    help="run again the cases cached as unstable")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.add_argument("--dry-run", action="store_true",
+                   help="print each case's size, memory and estimated time; run nothing")
+    s.add_argument("--force", action="store_true", help="run cases estimated over 1 h too")
+    s.add_argument("--max-memory", metavar="SIZE",
+                   help="largest memory one case may plan to use, e.g. 8G (default: 90%% of "
+                        "the memory available now)")
     s.set_defaults(func=cmd_study)
 
     b = sub.add_parser("bench", help="cost benchmark (sphbench.bench)",
@@ -350,9 +477,19 @@ def build_parser():
                     help="scene files or directories of them (default: studies/scenes/)")
     sc.set_defaults(func=cmd_scenes)
 
+    sl = sub.add_parser("studies", help="list the studies, their cases and estimated time",
+                        description="List studies/*.toml: cases, cached, estimated time of "
+                                    "the rest on this project's reference machine.")
+    sl.add_argument("paths", nargs="*", metavar="PATH",
+                    help="study files or directories of them (default: studies/)")
+    sl.add_argument("--cache", metavar="DIR",
+                    help="cache directory (default: $SPHBENCH_CACHE or ./.sphbench_cache)")
+    sl.set_defaults(func=cmd_studies)
+
     st = sub.add_parser("settings", help="print a method's settings schema",
                         description="Print the settings schema: name, default, allowed, doc.")
     st.add_argument("--method", choices=methods.names())
+    st.add_argument("--markdown", action="store_true", help="one Markdown table per method")
     st.set_defaults(func=cmd_settings)
     return p
 

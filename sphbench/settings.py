@@ -26,6 +26,7 @@ class Option:
     positive: bool = False
     nonneg: bool = False
     optional: bool = False   # None allowed (value derived by the method)
+    refused: tuple = ()      # (value, why) pairs: names a user may try that are not choices
 
 
 def schema_of(method):
@@ -46,6 +47,10 @@ def _check(opt, value, source, key):
         return t.number(opt.name, integer=True, positive=opt.positive, nonneg=opt.nonneg)
     if opt.kind == "bool":
         return t.boolean(opt.name)
+    for name, why in opt.refused:
+        if value == name:
+            raise ConfigError(source, key, value, f"refused: {why}; allowed: "
+                              f"{', '.join(opt.choices)}")
     return t.string(opt.name, choices=opt.choices or None)
 
 

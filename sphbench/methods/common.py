@@ -203,3 +203,48 @@ def raise_unstable(result, writer, message, *, probes=None, diagnostics=None, co
         result.cost = cost
     writer.finish(result, status="unstable", message=message)
     raise error if error is not None else UnstableRunError(message)
+
+
+# =========================================================================== size before work
+
+class Estimate(NamedTuple):
+    """What a run will need, known before anything is allocated (each method's `estimate`)."""
+    unknowns: int      # points the method stores state at: particles with walls and ghosts,
+                       # grid points with any mirror extension
+    steps: int         # time steps (0: no time stepping, e.g. exact)
+    bytes: int         # peak memory, state + neighbour lists + snapshots held in memory
+    key: str           # the setting that sets the size, e.g. "sph.spacing"
+    value: float       # its value
+    what: str          # what the unknowns are: "particles", "grid points", "sample points"
+    history_bytes: int = 0   # the part of `bytes` that grows with the steps (probe histories)
+    work: float = 0.0        # work per step in the cost model's unit (0: the unknowns)
+
+
+FLOAT = 8   # bytes: every field is float64
+BASE_BYTES = 256 * 1024   # a run's own tables and objects, whatever its size (tracemalloc)
+
+
+def steps_to(scene, dt, **plan):
+    """Time steps of length <= dt from 0 to time.end landing on every snapshot, as the
+    method's own step plan (`plan`: plan_steps' keywords) makes them."""
+    stops = plan_steps(list(scene.snapshots) + [scene.t_end], dt, **plan)
+    return stops[-1].step if plan.get("common") else sum(stop.steps for stop in stops)
+
+
+def snapshot_bytes(scene, points, fields):
+    """Snapshots held in memory by the Result: `fields` float64 per point, one per time."""
+    return len(scene.snapshots) * points * fields * FLOAT
+
+
+def grid_estimate(scene, counts, floats_per_point, dt, key, value, *, probe_rows=0,
+                  stored_counts=None, plan=None):
+    """Estimate for a grid method: `counts` points per axis (its unknowns), stored_counts
+    (default counts: with ghosts or a mirror extension) each holding floats_per_point float64
+    of state and work arrays, steps of dt, probe histories of probe_rows rows."""
+    points = math.prod(int(n) for n in counts)
+    stored = math.prod(int(n) for n in (stored_counts or counts))
+    size = stored * floats_per_point * FLOAT + snapshot_bytes(scene, points, scene.dim + 1)
+    history = probe_rows * (len(scene.probes) + 1) * FLOAT
+    steps = steps_to(scene, dt, **(plan or {})) if dt else 0
+    return Estimate(points, steps, int(BASE_BYTES + size + history), key, value,
+                    "grid points", int(history))

@@ -14,6 +14,7 @@ from ..errors import ConfigError
 from ..exact.standing_mode import mode_parameters
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
+from .common import grid_estimate
 
 # how a scene is discretised with this method: `sphbench settings --method exact`
 SETTINGS = (
@@ -36,14 +37,19 @@ def check(scene, settings):
                           "not allowed with [[media]]: each medium has its own speed")
 
 
-def grid_axes(scene, spacing=None):
-    """Cell-centred sample coordinates along each axis (list of arrays)."""
+def grid_counts(scene, spacing=None):
+    """Sample points along each axis."""
     counts = []
     for length in scene.length:
         n = DEFAULT_POINTS[scene.dim] if spacing is None else math.ceil(length / spacing - 1e-9)
         counts.append(max(int(n), 1))
+    return counts
+
+
+def grid_axes(scene, spacing=None):
+    """Cell-centred sample coordinates along each axis (list of arrays)."""
     return [lo + (np.arange(n) + 0.5) * length / n
-            for lo, length, n in zip(scene.lower, scene.length, counts)]
+            for lo, length, n in zip(scene.lower, scene.length, grid_counts(scene, spacing))]
 
 
 def sample_grid(scene, spacing=None):
@@ -116,3 +122,12 @@ def run(scene, settings, out_dir=None, progress=False):
                    "steps": 0, "dof": int(len(x))}
     writer.finish(result)
     return result
+
+
+def estimate(scene, settings):
+    """Sample points of the snapshots (no time stepping: steps = 0) and the probe table."""
+    spacing = settings.get("spacing")
+    rows = len(probe_times(scene, settings.get("c")))
+    est = grid_estimate(scene, grid_counts(scene, spacing), scene.dim + 2, None,
+                        "exact.spacing", spacing, probe_rows=rows)
+    return est._replace(what="sample points")

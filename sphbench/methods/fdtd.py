@@ -22,7 +22,7 @@ from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
 from .common import (AXES, UnstableSolveError, line_samples, plan_steps, progress_bar,
-                     raise_unstable, sound_speed, whole_cells)
+                     raise_unstable, sound_speed, whole_cells, grid_estimate, steps_to)
 
 # how a scene is discretised with this method: `sphbench settings --method fdtd`
 SETTINGS = (
@@ -781,3 +781,15 @@ def _fill_result(result, sol):
                    "steps": sol.steps, "dof": sol.grid.size, "cells": sol.grid.cells,
                    "cell_updates_per_s": (sol.grid.size * sol.steps / sol.wall_time_s
                                           if sol.wall_time_s > 0 else None)}
+
+
+# =========================================================================== size
+
+def estimate(scene, settings):
+    """Grid points (one more than cells along a reflecting axis, two ghost layers), steps."""
+    grid, _ = make_grid(scene.lower, scene.upper, settings["dx"], scene.walls, scene.source)
+    dim, dt = scene.dim, _time_step(scene, settings)
+    # q and its predictor (1 + dim each), coefficient and work arrays, with ghost layers
+    return grid_estimate(scene, grid.n, 4 * (1 + dim) + 12, dt, "fdtd.dx", settings["dx"],
+                         probe_rows=steps_to(scene, dt) + 1,
+                         stored_counts=[n + 2 for n in grid.n])

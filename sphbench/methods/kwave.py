@@ -22,7 +22,7 @@ from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
 from .common import (AXES, OffGridTimes, line_samples, plan_steps, progress_bar, raise_unstable,
-                     sound_speed, whole_cells)
+                     sound_speed, whole_cells, grid_estimate)
 
 # how a scene is discretised with this method: `sphbench settings --method kwave`
 SETTINGS = (
@@ -460,3 +460,19 @@ def _guard(runs, box, x, e0, rho0, c, dt):
         return (f"acoustic potential energy {ep:.4g} exceeds {GROWTH_LIMIT:g} x the initial "
                 f"energy {e0:.4g}; {worst}")
     return None
+
+
+# =========================================================================== size
+
+KWAVE_FLOATS_PER_POINT = 90   # k-Wave's fields, k-space operators and complex FFT work arrays
+
+
+def estimate(scene, settings):
+    """Points of the grid k-Wave runs on (doubled along a rigid axis by the even mirror)."""
+    dx = float(settings["dx"])
+    cells = _cells(scene, dx)
+    mirrored = [n * (2 if rigid else 1) for n, rigid in zip(cells, _rigid_axes(scene))]
+    dt, nsteps, _ = time_grid(scene, _dt_max(scene, settings))
+    est = grid_estimate(scene, cells, KWAVE_FLOATS_PER_POINT, dt, "kwave.dx", dx,
+                        probe_rows=nsteps + 1, stored_counts=mirrored)
+    return est._replace(steps=int(nsteps))

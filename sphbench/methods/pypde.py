@@ -20,18 +20,26 @@ from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
 from .common import (AXES, UnstableSolveError, line_samples, plan_steps, progress_bar,
-                     raise_unstable, sound_speed, whole_cells)
+                     raise_unstable, sound_speed, whole_cells, grid_estimate, steps_to)
 
 # how a scene is discretised with this method: `sphbench settings --method pypde`
+UNSTABLE_STEPPERS = {
+    "euler": "explicit Euler amplifies every oscillation, |1 + i omega dt| > 1, at any dt",
+    "adams-bashforth": "two-step Adams-Bashforth amplifies every oscillation (growth ~ "
+                       "(omega dt)^4 / 4 per step) at any dt",
+}
+
 SETTINGS = (
     Option("dx", "number", doc="cell size [m] (cell-centred py-pde CartesianGrid)",
            positive=True),
     Option("dt", "number", None, "largest time step [s]; default: half the stability "
            "limit; shrunk so that the most snapshots are whole steps (one extra step of the "
            "remainder takes the others)", positive=True, optional=True),
-    Option("stepper", "string", "runge-kutta", "py-pde fixed-step solver (euler and "
-           "adams-bashforth are refused: unstable for the wave equation)",
-           choices=("runge-kutta", "euler", "adams-bashforth")),
+    Option("stepper", "string", "runge-kutta", "py-pde fixed-step solver (py-pde's euler "
+           "and adams-bashforth are refused: unstable for the wave equation)",
+           choices=("runge-kutta",),
+           refused=tuple((name, f"unstable for the undamped wave equation: {why}")
+                         for name, why in UNSTABLE_STEPPERS.items())),
     Option("backend", "string", "numba", "py-pde backend", choices=("numba", "numpy")),
     Option("c", "number", None, "wave speed override [m/s]; default from the medium",
            positive=True, optional=True),
@@ -41,11 +49,6 @@ SETTINGS = (
 
 
 RK4_IMAGINARY_REACH = 2.0 * math.sqrt(2.0)     # RK4 stability on the imaginary axis
-UNSTABLE_STEPPERS = {
-    "euler": "explicit Euler amplifies every oscillation, |1 + i omega dt| > 1, at any dt",
-    "adams-bashforth": "two-step Adams-Bashforth amplifies every oscillation (growth ~ "
-                       "(omega dt)^4 / 4 per step) at any dt",
-}
 DEFAULT_FRACTION = 0.5          # default dt: half the stability limit
 GROWTH_LIMIT = 1e3              # guard: wave energy above 1e3 x its initial value
 STEPPER_CACHE_SIZE = 8          # compiled steppers kept per process (same grid, dt, c, bc)
@@ -515,3 +518,17 @@ def _fill_result(result, sol, n_probes, c):
                    "steps": sol.steps, "dof": sol.grid.size, "cells": sol.grid.size,
                    "cell_updates_per_s": (sol.grid.size * sol.steps / sol.wall_time_s
                                           if sol.wall_time_s > 0 else None)}
+
+
+# =========================================================================== size
+
+PYPDE_FLOATS_PER_POINT = 16   # pressure and velocity potential, RK4 stages, py-pde's ghosts
+
+
+def estimate(scene, settings):
+    dx = float(settings["dx"])
+    counts = _cells(scene, dx, scene.source)
+    dt = _time_step(scene, settings)
+    steps = steps_to(scene, dt, common="most")
+    return grid_estimate(scene, counts, PYPDE_FLOATS_PER_POINT, dt, "pypde.dx", dx,
+                         probe_rows=steps + 1, plan={"common": "most"})

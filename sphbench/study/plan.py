@@ -1,0 +1,36 @@
+"""What a study would do before it does it: each case, whether the cache holds it, and its
+size estimate (sphbench.budget), for --dry-run, the size checks and `sphbench studies`."""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from ..result import read_meta
+from . import kinds
+from .cache import cache_root
+from .load import load_study
+
+
+class PlannedCase(NamedTuple):
+    case: object
+    cached: bool          # the cache holds its result (a failed one too, unless retried)
+    estimate: object      # methods' Estimate, None for a method without one
+
+
+def is_cached(root, key, retry_failed=False):
+    status = (read_meta(root / key) or {}).get("status")
+    return status == "ok" or (status == "unstable" and not retry_failed)
+
+
+def plan_cases(path, cache_dir=None, only=None, retry_failed=False):
+    """PlannedCase per case of the study file (restricted to `only`), or None for a study of
+    another kind (a [benchmark] table), which sizes its own work."""
+    from .. import budget
+    from .run import select
+
+    if kinds.benchmark_kind(path) is not None:
+        return None
+    study = select(load_study(path), only)
+    root = cache_root(cache_dir)
+    return [PlannedCase(c, is_cached(root, c.key, retry_failed),
+                        budget.estimate_of(c.method, c.scene, c.settings))
+            for c in study.cases]
