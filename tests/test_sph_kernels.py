@@ -220,3 +220,45 @@ def test_each_term_matches_its_reference(dim):
                                atol=1e-12 * np.abs(R.energy(m, pe, vdotg)).max())
     ref_acc = R.momentum(m, pij, grad)
     np.testing.assert_allclose(acc, ref_acc, rtol=1e-12, atol=1e-12 * np.abs(ref_acc).max())
+
+
+def test_artificial_stress_matches_numpy():
+    """Monaghan's artificial stress (2-D, cubic spline, with subtraction: the variant the
+    suction runs use) against the dense numpy form, on a set with about half its particles in
+    tension (p < p0); its pair functions one by one against the reference; and the term does
+    change the rates."""
+    from sphbench.methods.sph.pairs import pair_loop as C
+    from sphbench.methods.sph.pairs import reference as R
+    dim, kernel, n = 2, "cubic_spline", 144
+    x, v, rho, p, m = _random_set(dim, n, seed=37)
+    h, gamma, p0, dp = 1.0e-3, 1.4, 101325.0, 1e-3
+    assert 0.2 < np.mean(p < p0) < 0.8
+    c = np.sqrt(gamma * p / rho)
+    n_active = n - n // 5
+    active = np.arange(n) < n_active
+    stress = (0.3, 4.0, dp)
+    rhs = make_pair_loop(Terms(dim, kernel, background_pressure=True, artificial_stress=True))
+    sm = K.Smoothing.of(kernel, dim, h)
+    got = pair_rates(rhs.serial, x, v, rho, p, m, n_active, smoothing=sm, p0=p0, gamma=gamma,
+                     alpha=0.0, beta=0.0, eta2=0.01, stress=stress)[:3]
+    kw = dict(kernel=kernel, h=h, p0=p0, alpha=0.0, beta=0.0, eta2=0.01,
+              background_pressure=True)
+    ref = rhs_numpy(x, v, rho, p, c, m, active, stress=stress, **kw)
+    plain = rhs_numpy(x, v, rho, p, c, m, active, **kw)
+    for g, r, q in zip(got, ref, plain):
+        scale = np.max(np.abs(r))
+        assert np.max(np.abs(g - r)) <= 1e-12 * scale
+    assert np.max(np.abs(got[1] - plain[1])) > 1e-3 * np.max(np.abs(plain[1]))
+    # pair by pair
+    P_mom, _ = R.pressure_terms(p, rho, p0, True)
+    _, r, _ = R.pair_geometry(x, kernel, h)
+    rs_ref = R.artificial_stress(P_mom, r, kernel=kernel, h=h, dim=dim, eps=0.3, n=4.0, dp=dp)
+    inv_fdp = 1.0 / K.shape_f(K.kernel_id(kernel), dp / h, dim)
+    for i in range(0, n, 7):
+        ri = C.stress_coefficient(0.3, P_mom[i])
+        assert ri == pytest.approx(0.3 * max(-P_mom[i], 0.0), rel=1e-15, abs=1e-300)
+        for j in range(n):
+            if j != i and r[i, j] < 2 * h:
+                got_ij = C.artificial_stress(ri, C.stress_coefficient(0.3, P_mom[j]),
+                                             K.kernel_id(kernel), r[i, j] / h, dim, inv_fdp, 4.0)
+                assert got_ij == pytest.approx(rs_ref[i, j], rel=1e-12, abs=1e-300)

@@ -70,3 +70,25 @@ def test_suction_plateau_is_lost_to_clumping_with_subtraction(hs, full_err, sub_
     pm = _run(push, h=hs * 1e-3, background_pressure=True)
     assert pm["error_final"] < 0.25
     assert pm["min_pair_min"] > 0.9
+
+
+def test_artificial_stress_keeps_the_tension_cases_apart():
+    """Monaghan's artificial stress (eps = 0.3, n = 4) with subtraction: the uniform tension
+    stays at rest (measured: smallest pair 1.00 s, pressure error 6e-9), the suction front's
+    particles stay apart (smallest pair 0.99 s, against 0.77 s without; error 0.257 against
+    0.928: the plateau's particle noise is left, docs/sph-equations.md), and the same wave in
+    compression, never in tension, is unchanged to the last bit."""
+    stress = dict(background_pressure=True, artificial_stress=0.3, artificial_stress_n=4.0)
+    uni = _run(load_scene(SCENES / "tensile-2d.toml"), h=1e-3, kernel="wendland_c2", **stress)
+    assert uni["min_pair_min"] > 1 - 1e-6
+    assert uni["error_final"] < 1e-6
+    scene = load_scene(SCENES / "suction-2d.toml")
+    suc = _run(scene, h=1e-3, **stress)
+    assert suc["min_pair_min"] >= 0.8
+    assert suc["min_pair_min"] > 0.97
+    assert suc["error_final"] < 0.3
+    push = dataclasses.replace(scene, pistons=(dataclasses.replace(scene.pistons[0], v0=10.0),))
+    with_st = _run(push, h=1e-3, **stress)
+    without = _run(push, h=1e-3, background_pressure=True)
+    assert with_st["error_final"] == without["error_final"]
+    assert with_st["min_pair_min"] == without["min_pair_min"]

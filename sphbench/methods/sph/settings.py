@@ -26,6 +26,13 @@ SETTINGS = (
     Option("eta2", "number", 0.01, "eta^2 / h^2 in the viscosity denominator", positive=True),
     Option("background_pressure", "bool", False,
            "subtract p0 in the momentum equation (p - p0)"),
+    Option("artificial_stress", "number", 0.0, "Monaghan's (2000) artificial stress eps "
+           "against the tensile instability: a pair in tension (P = p / rho^2 < 0 in the "
+           "momentum equation, gauge with background_pressure) gets the repulsion "
+           "(R_i + R_j) f_ij^n, R = eps |P|, f_ij = W(r_ij) / W(spacing); 0: off "
+           "(docs/sph-equations.md)", nonneg=True),
+    Option("artificial_stress_n", "number", 4.0, "the exponent n of f_ij^n in the "
+           "artificial stress", positive=True),
     Option("mass", "number", None, "particle mass [kg]; default rho0 * spacing^dim",
            positive=True, optional=True),
     Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),

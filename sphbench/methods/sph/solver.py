@@ -116,6 +116,8 @@ class ParticleSystem:
         self.pairs = 0
         self.periodic_axes = [a for a in range(scene.dim) if scene.wall(a, "lower") == "periodic"]
         self.sample_m = self.wall.sample_mass(self.parts.m)
+        self.stress = (settings.get("artificial_stress", 0.0),
+                       settings.get("artificial_stress_n", 4.0), settings["spacing"])
 
     # ------------------------------------------------------------------ evaluation
     def pressure(self, rho, u):
@@ -134,7 +136,7 @@ class ParticleSystem:
         drho, acc, du, pairs = self.plist.rates(
             x, v, rho, p, m, p0=self.p0, gamma=self.gamma, alpha=st["alpha"],
             beta=st["beta"], eta2=st["eta2"], wpos=wpos, wvel=wvel, plen=self.plen,
-            fixed=self.fixed, part=part)
+            fixed=self.fixed, part=part, stress=self.stress)
         self.pairs += pairs
         if self.fixed_idx.size:
             acc[self.fixed_idx] = 0.0
@@ -301,7 +303,8 @@ def warmup(scene, settings, n_particles=0):
         pair_rates(loop, X, V, ones, ones * scene.medium.p0, ones * 1e-3, len(x),
                    smoothing=sm, p0=scene.medium.p0, gamma=scene.medium.gamma,
                    alpha=settings["alpha"], beta=settings["beta"], eta2=settings["eta2"],
-                   parallel=par)
+                   parallel=par, stress=(settings.get("artificial_stress", 0.0),
+                                         settings.get("artificial_stress_n", 4.0), sm.h))
     cstart, cand = sample_candidates(x[:1], X, sm.radius)
     shepard_sample(x[:1].copy(), X, np.arange(len(X)), cstart, cand, ones, ones, ones, sm.h,
                    sm.kappa, 1.0, sm.kid)

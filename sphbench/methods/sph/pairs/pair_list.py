@@ -14,6 +14,7 @@ import numpy as np
 
 from ..boundary.images import MIRROR_HI, MIRROR_LO
 from .cells import CELL_DIV, cell_slabs, cell_sort, pair_scan, visit_order
+from ..kernels import shape_f
 from .pair_loop import PairLoop, invert_moments, n_moments, record_columns, record_io
 
 
@@ -109,12 +110,13 @@ class PairList:
         return int(self.start[-1])
 
     def rates(self, x, v, rho, p, m, *, p0, gamma, alpha, beta, eta2, wpos=None,
-              wvel=None, plen=None, fixed=None, part=0):
+              wvel=None, plen=None, fixed=None, part=0, stress=None):
         """Rates (drho, acc, du) of the active particles at state (x, v, rho, p, m) of the
         source particles (ghosts made from them by the list's transforms with walls at wpos,
         moving at wvel; periodic lengths plen), and the directed pairs evaluated. `fixed`
         (per source) marks particles whose correction matrix is the identity. part 1: only
-        drho and du (acc is zero), part 2: only acc (drho and du are zero)."""
+        drho and du (acc is zero), part 2: only acc (drho and du are zero). stress: (eps, n,
+        dp) of the artificial stress, for a loop compiled with it (f_ij = W(r_ij) / W(dp))."""
         dim, var, k = self.dim, self.var, self.loop
         z = np.zeros((dim, 2))
         wpos = z if wpos is None else wpos
@@ -136,9 +138,14 @@ class PairList:
             invert_moments(self.mom, self.use, self.L)
             _ghost_corrections(self.L, self.rec, self.cols[5], self.src, self.code, self.inv,
                                self.n_active, self.active)
+        st = np.zeros(3)
+        if k.ast:
+            eps, n_exp, dp = stress
+            st[:] = eps, n_exp, 1.0 / shape_f(sm.kid, dp / h, dim)
         sums = (var.rates, var.continuity, var.momentum)[part]
         sums(self.xs, self.rec, self.active, self.start, self.nbr, self.cell_start,
-               self.slabs, self.visit, h, kappa, sig, alpha, beta, eta2, self.out, self.npairs)
+               self.slabs, self.visit, h, kappa, sig, alpha, beta, eta2, st, self.out,
+               self.npairs)
         drho, acc, du = scatter(self.order, self.n_active, self.out)
         return drho, acc, du, int(self.npairs.sum())
 
@@ -148,7 +155,7 @@ class PairList:
 
 
 def pair_rates(loop, x, v, rho, p, m, n_active, *, smoothing, p0, gamma, alpha, beta, eta2,
-               parallel=None, fixed=None):
+               parallel=None, fixed=None, stress=None):
     """Rates of the first `n_active` particles; the rest (ghosts) only act as neighbours.
     `loop` is a `make_pair_loop` result, or one of its variants (serial / parallel) to force
     it; `smoothing` a `kernels.Smoothing`.
@@ -162,4 +169,4 @@ def pair_rates(loop, x, v, rho, p, m, n_active, *, smoothing, p0, gamma, alpha, 
     pl = PairList(loop, smoothing, 0.0, parallel).build(x, n_active)
     return pl.rates(x, np.ascontiguousarray(v, dtype=np.float64), np.asarray(rho, float),
                     np.asarray(p, float), np.asarray(m, float), p0=p0, gamma=gamma,
-                    alpha=alpha, beta=beta, eta2=eta2, fixed=fixed)
+                    alpha=alpha, beta=beta, eta2=eta2, fixed=fixed, stress=stress)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ..kernels import shape_df
+from ..kernels import shape_df, shape_f
 from ..boundary.images import MIRROR_HI, MIRROR_LO, SHIFT_DOWN, SHIFT_UP
 
 
@@ -110,6 +110,20 @@ def artificial_viscosity(vdotx, r2, h, h2eta, alpha, beta, csi, csj, rhoi, rhoj)
 
 
 @nb.njit(cache=True, inline="always")
+def stress_coefficient(eps, pm):
+    """Monaghan's (2000) artificial stress of one particle in the momentum equation's own
+    pressure (gauge with subtraction): R = eps |P| where P = p / rho^2 < 0 (tension), else 0."""
+    return eps * max(-pm, 0.0)
+
+
+@nb.njit(cache=True, inline="always")
+def artificial_stress(ri, rj, kid, q, dim, inv_fdp, n):
+    """(R_i + R_j) f_ij^n, f_ij = W(r_ij) / W(dp) (inv_fdp = 1 / shape_f(dp / h)): a repulsion
+    that grows as a pair closes in below the initial spacing dp."""
+    return (ri + rj) * (shape_f(kid, q, dim) * inv_fdp) ** n
+
+
+@nb.njit(cache=True, inline="always")
 def continuity(vdotg, mi, mj):
     """d rho / dt: m_j v_ij . grad_i W_ij to i, m_i times the same to j (v_ji . grad_j W_ji
     is the same number)."""
@@ -153,10 +167,11 @@ class PairLoopVariant:
 class PairLoop:
     """Both variants of one configuration; `pick(total)` chooses by particle count."""
 
-    def __init__(self, dim, kid, av, bg, cg):
+    def __init__(self, dim, kid, av, bg, cg, ast=False):
         self.dim, self.kid, self.av, self.bg, self.cg = dim, kid, av, bg, cg
-        self.serial = _variant(dim, kid, av, bg, cg, False)
-        self.parallel = _variant(dim, kid, av, bg, cg, True)
+        self.ast = ast
+        self.serial = _variant(dim, kid, av, bg, cg, False, ast)
+        self.parallel = _variant(dim, kid, av, bg, cg, True, ast)
         self.serial.family = self.parallel.family = self
 
     def pick(self, total):
@@ -165,16 +180,17 @@ class PairLoop:
 
 def make_pair_loop(terms):
     """The compiled pair sums for the terms a run uses (`terms.Terms`: dimension, kernel,
-    artificial viscosity, background subtraction, gradient correction)."""
+    artificial viscosity, background subtraction, gradient correction, artificial stress)."""
     return PairLoop(int(terms.dim), int(terms.kernel_id), bool(terms.artificial_viscosity),
-                    bool(terms.background_pressure), bool(terms.gradient_correction))
+                    bool(terms.background_pressure), bool(terms.gradient_correction),
+                    bool(getattr(terms, "artificial_stress", False)))
 
 
-def _variant(dim, kid, av, bg, cg, par):
+def _variant(dim, kid, av, bg, cg, par, ast=False):
     moments = _make_moments(dim, kid, par) if cg else None
-    return PairLoopVariant(par, _make_rates(dim, kid, av, bg, cg, par), moments,
-                           _make_rates(dim, kid, av, bg, cg, par, 1),
-                           _make_rates(dim, kid, av, bg, cg, par, 2))
+    return PairLoopVariant(par, _make_rates(dim, kid, av, bg, cg, par, 0, ast), moments,
+                           _make_rates(dim, kid, av, bg, cg, par, 1, ast),
+                           _make_rates(dim, kid, av, bg, cg, par, 2, ast))
 
 
 def n_moments(dim):
@@ -319,12 +335,14 @@ def _make_moments(dim, kid, par):
 
 
 @functools.lru_cache(maxsize=None)
-def _make_rates(dim, kid, av, bg, cg, par, part=0):
+def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False):
     """Compile (or load from numba's cache) one right-hand-side variant. Every argument is
     frozen into the compiled code, so a switched-off term leaves no trace in it. part: 0 all
     rates, 1 continuity and energy only, 2 momentum only (numba compiles a variant on its first
-    call, so the split ones cost nothing unless the Verlet integrator asks for them)."""
+    call, so the split ones cost nothing unless the Verlet integrator asks for them). ast:
+    Monaghan's artificial stress, its (eps, n, 1 / shape_f(dp / h)) in the `stress` argument."""
     DIM, KID, AV, BG, CG, PAR = int(dim), int(kid), bool(av), bool(bg), bool(cg), bool(par)
+    AST = bool(ast)
     PART = int(part)
     CONT, MOM = PART != 2, PART != 1
     PM, PE, M, CS, RH, LC, _ = record_columns(DIM, AV, BG, CG)
@@ -337,7 +355,7 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
     # contract: fused multiply-adds only (rounding differs by an ulp, no reassociation)
     @nb.njit(parallel=PAR, cache=True, fastmath={"contract"})
     def rates(xs, rec, active, start, nbr, cell_start, slabs, visit, h, support, sig, alpha, beta,
-              eta2, out, npairs):
+              eta2, stress, out, npairs):
         """Rates of the particles in cell order (xs positions, rec the packed record of
         record_columns, active: rates wanted) over the pair list (start, nbr) into
         out[:, (drho, du, acc...)]; npairs sums to the directed neighbour pairs within the
@@ -345,6 +363,10 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
         parallel_variant = PAR  # noqa: F841  (numba's cache key, see cells._make_scan)
         correction = CG  # noqa: F841
         which = PART  # noqa: F841
+        tension = AST  # noqa: F841
+        s_eps = stress[0] if AST else 0.0
+        s_n = stress[1] if AST else 0.0
+        s_inv = stress[2] if AST else 0.0
         n = xs.shape[0]
         r2max = (support * h) ** 2
         inv_h = 1.0 / h
@@ -373,6 +395,7 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
                     mi = rec[i, M]
                     csi = rec[i, CS] if AV else 0.0
                     rhoi = rec[i, RH] if AV else 0.0
+                    ri = stress_coefficient(s_eps, Pmi) if AST else 0.0
                     li = (rec[i, LC] if CG else 0.0,
                           rec[i, L01] if CG and DIM >= 2 else 0.0,
                           rec[i, L11] if CG and DIM >= 2 else 0.0,
@@ -413,6 +436,11 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
                                                         rec[j, CS], rhoi, rec[j, RH])
                             pij += visc
                             pe += visc
+                        if AST:      # in the energy equation too, so that E (+ p0 V) is kept
+                            rs = artificial_stress(ri, stress_coefficient(s_eps, rec[j, PM]),
+                                                   KID, np.sqrt(r2) * inv_h, DIM, s_inv, s_n)
+                            pij += rs
+                            pe += rs
                         mj = rec[j, M]
                         if CONT:
                             to_i, to_j = continuity(vdotg, mi, mj)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import dWdr
+from ..kernels import W, dWdr
 
 
 def pair_geometry(x, kernel, h):
@@ -62,6 +62,15 @@ def artificial_viscosity(vdotx, r, c, rho, *, h, alpha, beta, eta2):
     return np.where((vdotx < 0) & np.isfinite(r), visc, 0.0)
 
 
+def artificial_stress(P_mom, r, *, kernel, h, dim, eps, n, dp):
+    """Monaghan's (R_i + R_j) f_ij^n for all pairs: R = eps |P| where the momentum
+    equation's P < 0, f_ij = W(r_ij) / W(dp) (zero on the diagonal)."""
+    R = eps * np.maximum(-P_mom, 0.0)
+    rf = np.where(np.isfinite(r), r, 2.0 * dp + 10.0 * h)    # beyond every support
+    f = W(kernel, rf, h, dim) / W(kernel, dp, h, dim)         # sigma / h^dim cancels
+    return (R[:, None] + R[None, :]) * f**n
+
+
 def continuity(m, vdotg):
     """d rho_i / dt = sum_j m_j v_ij . grad_i W_ij."""
     return np.sum(m[None, :] * vdotg, axis=1)
@@ -79,9 +88,9 @@ def energy(m, pe, vdotg):
 
 # ---------------------------------------------------------------- all together
 def rhs_numpy(x, v, rho, p, c, m, active, *, kernel, h, p0, alpha, beta, eta2,
-              background_pressure, gradient_correction=False):
+              background_pressure, gradient_correction=False, stress=None):
     """Derivatives (drho, acc, du) for the particles flagged active; the others only act as
-    neighbours (ghosts)."""
+    neighbours (ghosts). stress: (eps, n, dp) of the artificial stress, or None (off)."""
     dx, r, g = pair_geometry(x, kernel, h)
     grad = g[:, :, None] * dx                          # grad_i W_ij
     if gradient_correction:
@@ -96,6 +105,12 @@ def rhs_numpy(x, v, rho, p, c, m, active, *, kernel, h, p0, alpha, beta, eta2,
         visc = artificial_viscosity(vdotx, r, c, rho, h=h, alpha=alpha, beta=beta, eta2=eta2)
         pij = pij + visc
         pe = pe + visc
+    if stress is not None:
+        eps, n_exp, dp = stress
+        rs = artificial_stress(P_mom, r, kernel=kernel, h=h, dim=x.shape[1], eps=eps,
+                               n=n_exp, dp=dp)
+        pij = pij + rs
+        pe = pe + rs
     drho = continuity(m, vdotg)
     acc = momentum(m, pij, grad)
     du = energy(m, pe, vdotg)
