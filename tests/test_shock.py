@@ -201,3 +201,43 @@ def test_sph_shock_in_a_tube_at_reduced_size():
     snap = res.snapshot_at(sc.t_end)
     fluid = snap.extra["kind"] == 0
     assert np.sqrt(np.mean(np.sum(snap.v[fluid][:, 1:] ** 2, axis=1))) < 0.05 * 20.0
+
+
+def _viscous_coefficient(dim, alpha=1.0, s=1e-3, hs=2.0, eta2=0.01):
+    """K with a_x = K u'' for Monaghan's viscosity (beta = 0) at the centre of a lattice in a
+    compressing plane flow u = -U x + g x^2 / 2 (every pair approaching), from the compiled
+    pair loop; the pressure is uniform, so on the lattice only the viscosity accelerates."""
+    from sphbench.methods.sph.kernels import Smoothing
+    from sphbench.methods.sph.pairs.pair_list import pair_rates
+    from sphbench.methods.sph.pairs.pair_loop import make_pair_loop
+    from sphbench.methods.sph.terms import Terms
+    n = 13                                   # 6 spacings each side: beyond the support 2 h = 4 s
+    g1 = (np.arange(n) - n // 2) * s
+    x = np.stack([a.ravel() for a in np.meshgrid(*[g1] * dim, indexing="ij")], axis=1)
+    centre = int(np.argmin(np.sum(x * x, axis=1)))
+    U, g = 1e3, 1e4
+    v = np.zeros_like(x)
+    v[:, 0] = -U * x[:, 0] + 0.5 * g * x[:, 0] ** 2
+    ones = np.ones(len(x))
+    loop = make_pair_loop(Terms(dim, "cubic_spline", artificial_viscosity=True))
+    h = hs * s
+    _, acc, _, _ = pair_rates(loop.serial, x, v, ones, ones * P0, ones * s**dim, len(x),
+                              smoothing=Smoothing.of("cubic_spline", dim, h), p0=P0,
+                              gamma=GAMMA, alpha=alpha, beta=0.0, eta2=eta2)
+    c = math.sqrt(GAMMA * P0)
+    return acc[centre, 0] / g / (alpha * c * h)
+
+
+def test_monaghan_viscosity_of_a_plane_wave_depends_on_the_dimension():
+    """Why the 3-D tube's shock lags more than the 1-D pipe's at the same alpha and h
+    (docs/piston-shock.md): for a plane compression Monaghan's Pi_ij acts as a longitudinal
+    viscosity K = alpha c h d <cos^4> / 2 (the continuum limit of the pair sum; <cos^4> = 1,
+    3/8, 1/5 in 1-D, 2-D, 3-D): 0.5, 0.375, 0.3 alpha c h, so the 3-D shock at alpha = 1 has
+    0.6 of the 1-D dissipation. Measured on the lattice at h/s = 2: 0.5000, 0.3021 with
+    eta^2 = 1e-8; with the runs' eta^2 = 0.01 (which weakens the nearest pairs most, so 1-D
+    most) 0.4911 and 0.2991, ratio 0.609."""
+    k1, k3 = _viscous_coefficient(1, eta2=1e-8), _viscous_coefficient(3, eta2=1e-8)
+    assert k1 == pytest.approx(0.5, rel=1e-6)
+    assert k3 == pytest.approx(0.3, rel=0.01)
+    r1, r3 = _viscous_coefficient(1), _viscous_coefficient(3)
+    assert r3 / r1 == pytest.approx(0.609, abs=0.003)
