@@ -92,3 +92,46 @@ def test_artificial_stress_keeps_the_tension_cases_apart():
     without = _run(push, h=1e-3, background_pressure=True)
     assert with_st["error_final"] == without["error_final"]
     assert with_st["min_pair_min"] == without["min_pair_min"]
+
+
+def test_shifting_gradients_match_numpy():
+    """The gradients of particle shifting (kernel sum C and a field f, through the run's
+    pair list with its periodic images) against the dense numpy form over the tiled box."""
+    import numpy as np
+    from sphbench.methods.sph import shifting
+    scene = load_scene(SCENES / "tensile-2d.toml")
+    st = sph_settings(spacing=2e-3, h=2e-3, dt=None, background_pressure=True,
+                      shift_coefficient=0.3)
+    sysm = solver.ParticleSystem(scene, st)
+    rng = np.random.default_rng(3)
+    P = sysm.parts
+    x = np.mod(P.x + rng.uniform(-0.2, 0.2, P.x.shape) * 2e-3, 0.02)
+    f = 1.0 + 0.1 * rng.random(P.n)
+    vol = 4e-6 * (1.0 + 0.05 * rng.random(P.n))
+    sysm.evaluate(x, P.v, P.rho, P.u, 0.0)          # the pair list at x
+    grad_c, grad_f = shifting.gradients(sysm, x, vol, (f,), 0.0)
+    shifts = [np.array([a, b]) * 0.02 for a in (0, -1, 1) for b in (0, -1, 1)]
+    tiled = np.concatenate([x + d for d in shifts])
+    ref_c, ref_f = shifting.gradients_numpy(tiled, np.tile(vol, 9), np.tile(f, 9),
+                                            "cubic_spline", 2e-3)
+    for got, ref in ((grad_c, ref_c[:P.n]), (grad_f, ref_f[:P.n])):
+        assert np.max(np.abs(got - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+def test_shifting_keeps_the_tension_cases_apart():
+    """Particle shifting during the run (A = 0.3 a step, V = m / rho) with subtraction: the
+    uniform tension stays at rest (measured: smallest pair 1.00 s, error 1.5e-13), the suction
+    front's particles stay apart (1.00 s) and its error is within the study's 0.2 (0.179,
+    against 0.928 without shifting and 0.257 with the artificial stress); the pushed wave
+    gets a little better (0.138 against 0.155)."""
+    kw = dict(background_pressure=True, shift_coefficient=0.3)
+    uni = _run(load_scene(SCENES / "tensile-2d.toml"), h=1e-3, kernel="wendland_c2", **kw)
+    assert uni["min_pair_min"] > 1 - 1e-6
+    assert uni["error_final"] < 1e-6
+    scene = load_scene(SCENES / "suction-2d.toml")
+    suc = _run(scene, h=1e-3, **kw)
+    assert suc["min_pair_min"] >= 0.8
+    assert suc["min_pair_min"] > 0.99
+    assert suc["error_final"] < 0.2
+    push = dataclasses.replace(scene, pistons=(dataclasses.replace(scene.pistons[0], v0=10.0),))
+    assert _run(push, h=1e-3, **kw)["error_final"] < 0.15

@@ -33,6 +33,10 @@ SETTINGS = (
            "(docs/sph-equations.md)", nonneg=True),
     Option("artificial_stress_n", "number", 4.0, "the exponent n of f_ij^n in the "
            "artificial stress", positive=True),
+    Option("shift_coefficient", "number", 0.0, "particle shifting during the run, against "
+           "clumping in tension: every step dr = -A h^2 grad C (A = this; C the kernel sum of "
+           "volumes), density and energy Taylor-corrected (methods/sph/shifting.py); 0: off",
+           nonneg=True),
     Option("mass", "number", None, "particle mass [kg]; default rho0 * spacing^dim",
            positive=True, optional=True),
     Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),

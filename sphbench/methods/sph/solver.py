@@ -24,6 +24,7 @@ from .pairs.pair_list import PairList, pair_rates
 from .pairs.pair_loop import PARALLEL_MIN, make_pair_loop
 from .particles import FIXED, FLUID, lattice_counts
 from .relax import check as check_relax, relaxed_particles
+from . import shifting
 from .shepard import sample_candidates, shepard_sample
 from .terms import select_terms
 
@@ -76,6 +77,8 @@ def check(scene, settings):
                           "particles at rest beside a density jump")
     if settings.get("relax_steps", 0) > 0:
         check_relax(scene, settings)
+    if settings.get("shift_coefficient", 0.0) > 0:
+        shifting.check(scene, settings)
     treatment(scene, settings).validate()
 
 
@@ -430,11 +433,14 @@ def run(scene, settings, out_dir=None, progress=False):
     movable = ~sysm.fixed
     buf = _StepBuffers(v, rho, u)
     step = STEPS[settings["integrator"]]
+    shift_on = settings.get("shift_coefficient", 0.0) > 0
     for stop, k, h_dt, _, _ in schedule:
         for _ in range(k):
             t += h_dt
             new_rates = step(sysm, x, v, rho, u, rates, h_dt, t, movable, buf)
             broken = new_rates is None
+            if shift_on and not broken:
+                shifting.shift(sysm, x, rho, u, t)
             steps += 1
             if not broken:
                 rates = new_rates
