@@ -1,10 +1,11 @@
 """Particle shifting during the run (Lind et al. 2012, J. Comput. Phys. 231, 1499), against
 the clumping of particles in tension: after every step each fluid particle moves by
-dr_i = -A h^2 grad C_i (C_i = sum_j V_j W_ij with the lattice volume V = s^dim, A =
-sph.shift_coefficient, V = m / rho), and its density and energy follow by a first-order Taylor step,
-f_i += dr_i . grad f_i (the velocity is not corrected). The gradients come from the run's own
-pair list and compiled momentum pass (its walls, images and their positions at t), three
-passes a step. docs/sph-equations.md has the measured effect.
+dr_i = -A h^2 grad C_i (C_i = sum_j V_j W_ij, V = m / rho, A = sph.shift_coefficient), and
+its density and energy follow by a first-order Taylor step, f_i += dr_i . grad f_i (the
+velocity is not corrected). The gradients come from the run's own pair list and compiled
+pair loop (its walls, images and their positions at t), three passes a step (the variant
+the run already compiled, so no new compilation). docs/sph-equations.md has the measured
+effect.
 """
 from __future__ import annotations
 
