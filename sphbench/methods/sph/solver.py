@@ -24,6 +24,7 @@ from .pairs.pair_list import PairList, pair_rates
 from .pairs.pair_loop import PARALLEL_MIN, make_pair_loop
 from .particles import FIXED, FLUID, lattice_counts
 from .relax import check as check_relax, relaxed_particles
+from . import shifting
 from .shepard import sample_candidates, shepard_sample
 from .terms import select_terms
 
@@ -76,6 +77,8 @@ def check(scene, settings):
                           "particles at rest beside a density jump")
     if settings.get("relax_steps", 0) > 0:
         check_relax(scene, settings)
+    if settings.get("shift_coefficient", 0.0) > 0:
+        shifting.check(scene, settings)
     treatment(scene, settings).validate()
 
 
@@ -116,6 +119,8 @@ class ParticleSystem:
         self.pairs = 0
         self.periodic_axes = [a for a in range(scene.dim) if scene.wall(a, "lower") == "periodic"]
         self.sample_m = self.wall.sample_mass(self.parts.m)
+        self.stress = (settings.get("artificial_stress", 0.0),
+                       settings.get("artificial_stress_n", 4.0), settings["spacing"])
 
     # ------------------------------------------------------------------ evaluation
     def pressure(self, rho, u):
@@ -134,7 +139,7 @@ class ParticleSystem:
         drho, acc, du, pairs = self.plist.rates(
             x, v, rho, p, m, p0=self.p0, gamma=self.gamma, alpha=st["alpha"],
             beta=st["beta"], eta2=st["eta2"], wpos=wpos, wvel=wvel, plen=self.plen,
-            fixed=self.fixed, part=part)
+            fixed=self.fixed, part=part, stress=self.stress)
         self.pairs += pairs
         if self.fixed_idx.size:
             acc[self.fixed_idx] = 0.0
@@ -301,7 +306,8 @@ def warmup(scene, settings, n_particles=0):
         pair_rates(loop, X, V, ones, ones * scene.medium.p0, ones * 1e-3, len(x),
                    smoothing=sm, p0=scene.medium.p0, gamma=scene.medium.gamma,
                    alpha=settings["alpha"], beta=settings["beta"], eta2=settings["eta2"],
-                   parallel=par)
+                   parallel=par, stress=(settings.get("artificial_stress", 0.0),
+                                         settings.get("artificial_stress_n", 4.0), sm.h))
     cstart, cand = sample_candidates(x[:1], X, sm.radius)
     shepard_sample(x[:1].copy(), X, np.arange(len(X)), cstart, cand, ones, ones, ones, sm.h,
                    sm.kappa, 1.0, sm.kid)
@@ -427,11 +433,14 @@ def run(scene, settings, out_dir=None, progress=False):
     movable = ~sysm.fixed
     buf = _StepBuffers(v, rho, u)
     step = STEPS[settings["integrator"]]
+    shift_on = settings.get("shift_coefficient", 0.0) > 0
     for stop, k, h_dt, _, _ in schedule:
         for _ in range(k):
             t += h_dt
             new_rates = step(sysm, x, v, rho, u, rates, h_dt, t, movable, buf)
             broken = new_rates is None
+            if shift_on and not broken:
+                shifting.shift(sysm, x, rho, u, t)
             steps += 1
             if not broken:
                 rates = new_rates
