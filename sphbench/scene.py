@@ -6,9 +6,12 @@ live apart, in `sphbench.settings`.
 
 Several media: an optional array of tables `[[media]]` puts another ideal gas over an
 axis-aligned box of the domain (keys `lower`, `upper`, `rho0`, `u0`, optional `name`). Every
-medium shares the `[medium]` gamma (the SPH equation of state has one gamma) and must be in
-pressure equilibrium with it: (gamma - 1) rho0 u0 equal to the `[medium]` p0 within 1e-9
-relative. Boxes may not overlap; a point belongs to a box when lower <= x < upper on every
+ideal-gas medium shares the `[medium]` gamma and must be in pressure equilibrium with it:
+(gamma - 1) rho0 u0 equal to the `[medium]` p0 within 1e-9 relative. A box with the key
+`p_inf` [Pa] holds a Tait-type liquid instead, with its own `gamma`: the stiffened gas
+p = (gamma - 1) rho u - gamma p_inf, whose isentrope through (rho0, p0) is Tait's
+p = p0 + B ((rho / rho0)^gamma - 1), B = p0 + p_inf = rho0 c^2 / gamma (docs/two-media.md);
+it too must be at the [medium] p0. Boxes may not overlap; a point belongs to a box when lower <= x < upper on every
 axis, and a box face that lies on a domain face reaches beyond it (wall ghosts and fixed
 layers there take the box's medium). Everywhere else is `[medium]`. `Scene.medium_properties`
 gives rho0, u0, c, Z = rho0 c and K = rho0 c^2 at any points.
@@ -43,18 +46,21 @@ def side_names(dim):
 
 @dataclass(frozen=True)
 class Medium:
-    """Ideal gas at rest: p0 = (gamma - 1) rho0 u0, c = sqrt(gamma (gamma - 1) u0)."""
+    """Ideal gas at rest: p0 = (gamma - 1) rho0 u0, c = sqrt(gamma (gamma - 1) u0); with
+    p_inf > 0 the stiffened gas (a Tait-type liquid): p0 = (gamma - 1) rho0 u0 - gamma p_inf,
+    c^2 = gamma (p0 + p_inf) / rho0 = gamma (gamma - 1) (u0 - p_inf / rho0)."""
     gamma: float
     rho0: float
     u0: float
+    p_inf: float = 0.0
 
     @property
     def p0(self):
-        return (self.gamma - 1.0) * self.rho0 * self.u0
+        return (self.gamma - 1.0) * self.rho0 * self.u0 - self.gamma * self.p_inf
 
     @property
     def c(self):
-        return math.sqrt(self.gamma * (self.gamma - 1.0) * self.u0)
+        return math.sqrt(self.gamma * (self.gamma - 1.0) * (self.u0 - self.p_inf / self.rho0))
 
     @property
     def impedance(self):
@@ -228,10 +234,11 @@ class Scene:
         return idx
 
     def medium_properties(self, x):
-        """Per-point rho0, u0, gamma, c, Z = rho0 c and K = rho0 c^2 (dict of (N,) arrays)."""
+        """Per-point rho0, u0, gamma, p_inf, c, Z = rho0 c and K = rho0 c^2 (dict of (N,)
+        arrays)."""
         idx = self.medium_index(x)
         out = {}
-        for key in ("rho0", "u0", "gamma", "c", "impedance"):
+        for key in ("rho0", "u0", "gamma", "p_inf", "c", "impedance"):
             table = np.array([getattr(m, key) for m in self.all_media])
             out[key] = table[idx]
         out["Z"] = out.pop("impedance")
@@ -428,7 +435,8 @@ def _max_inward_travel(piston, t_end):
 
 
 def _read_media(root, source, dim, lower, upper, medium):
-    """The [[media]] boxes: inside the domain, not overlapping, same gamma, same p0."""
+    """The [[media]] boxes: inside the domain, not overlapping, same p0, same gamma (but a
+    Tait-type liquid, with p_inf)."""
     raw = root.raw("media", [])
     if not isinstance(raw, list):
         root.fail("media", raw, "must be an array of tables ([[media]])")
@@ -442,20 +450,25 @@ def _read_media(root, source, dim, lower, upper, medium):
                 t.fail("upper" if lo[a] < hi[a] else "lower", list(hi if lo[a] < hi[a] else lo),
                        f"the box {list(lo)} .. {list(hi)} must have lower < upper and lie "
                        f"inside the domain {list(lower)} .. {list(upper)}")
-        if t.has("gamma"):
+        liquid = t.has("p_inf")
+        if t.has("gamma") and not liquid:
             t.raw("gamma")
             if t.data["gamma"] != medium.gamma:
-                t.fail("gamma", t.data["gamma"], f"every medium shares [medium] gamma = "
-                       f"{medium.gamma} (the SPH equation of state has one gamma); leave it out")
-        m = Medium(gamma=medium.gamma, rho0=t.number("rho0", positive=True),
-                   u0=t.number("u0", positive=True))
+                t.fail("gamma", t.data["gamma"], f"every ideal-gas medium shares [medium] "
+                       f"gamma = {medium.gamma}; leave it out (a Tait-type liquid, with p_inf, "
+                       f"has its own)")
+        gamma = t.number("gamma", lo=1.0 + 1e-9) if liquid else medium.gamma
+        p_inf = t.number("p_inf", positive=True) if liquid else 0.0
+        m = Medium(gamma=gamma, rho0=t.number("rho0", positive=True),
+                   u0=t.number("u0", positive=True), p_inf=p_inf)
         t.finish()
         mismatch = abs(m.p0 - medium.p0) / medium.p0
         if mismatch > P0_MATCH:
-            t.fail("u0", m.u0, f"the media must be in pressure equilibrium: (gamma - 1) rho0 u0 "
+            form = "(gamma - 1) rho0 u0 - gamma p_inf" if liquid else "(gamma - 1) rho0 u0"
+            t.fail("u0", m.u0, f"the media must be in pressure equilibrium: {form} "
                    f"= {m.p0:.10g} Pa differs from the [medium] p0 = {medium.p0:.10g} Pa by "
                    f"{mismatch:.3g} relative (allowed {P0_MATCH:g}); with rho0 = {m.rho0:g} "
-                   f"use u0 = {medium.p0 / ((medium.gamma - 1.0) * m.rho0):.10g}")
+                   f"use u0 = {(medium.p0 + gamma * p_inf) / ((gamma - 1.0) * m.rho0):.10g}")
         for j, other in enumerate(regions):
             if all(max(lo[a], other.lower[a]) < min(hi[a], other.upper[a]) for a in range(dim)):
                 t.fail("lower", list(lo), f"the box overlaps media[{j}] "

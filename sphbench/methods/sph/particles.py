@@ -68,12 +68,18 @@ def particles_at(x, kind, scene, settings):
     v, p_gauge = scene.initial.fields(x, scene)
     v[kind == FIXED] = 0.0
     # isentropic start from the initial gauge pressure: p = p0 (rho/rho0)^gamma
-    ratio = 1.0 + p_gauge / med.p0
-    # [[media]]: each particle starts at its medium's rho0 (all share p0 and gamma); the mass
-    # below then follows, m = rho s^dim
-    rho0 = scene.medium_properties(x)["rho0"] if scene.media else med.rho0
-    rho = rho0 * ratio ** (1.0 / med.gamma)
-    u = med.p0 * ratio / ((med.gamma - 1.0) * rho)
+    # [[media]]: each particle starts at its medium's rho0 (all share p0); the mass below then
+    # follows, m = rho s^dim. A Tait-type liquid (stiffened gas, p_inf > 0, its own gamma):
+    # p + p_inf = (p0 + p_inf) (rho/rho0)^gamma, u = (p + gamma p_inf) / ((gamma - 1) rho)
+    rho0, gamma, p_inf = med.rho0, med.gamma, 0.0
+    if scene.media:
+        prop = scene.medium_properties(x)
+        rho0 = prop["rho0"]
+        if prop["p_inf"].any():
+            gamma, p_inf = prop["gamma"], prop["p_inf"]
+    ratio = 1.0 + p_gauge / (med.p0 + p_inf)
+    rho = rho0 * ratio ** (1.0 / gamma)
+    u = ((med.p0 + p_inf) * ratio + (gamma - 1.0) * p_inf) / ((gamma - 1.0) * rho)
     mass = settings["mass"] if settings["mass"] is not None else med.rho0 * s**dim
     # mass follows density on the lattice, so every particle's volume m / rho is the lattice
     # cell: an initial density bump with equal masses would put a spurious p0 / rho^2

@@ -32,6 +32,12 @@ SETTINGS = (
     Option("gradient_correction", "bool", False, "corrected SPH: kernel gradients "
            "(L_i + L_j) / 2 grad W with L_i the inverse moment matrix, exact for linear "
            "fields on any arrangement and at cut supports"),
+    Option("formulation", "string", "standard", "the pair sums: standard (continuity and "
+           "momentum weighted by the neighbours' masses m_j) or multiphase (Hu & Adams 2006 "
+           "number density: d rho_i/dt = m_i sum_j v_ij . grad W, force (p_i V_i^2 + p_j V_j^2) "
+           "grad W, V = m / rho; stable and consistent across large density jumps between "
+           "[[media]]); see docs/sph-equations.md",
+           choices=("standard", "multiphase")),
     Option("skin", "number", 0.05, "neighbour-list skin, a fraction of the kernel support: "
            "the list is reused until particles have moved half of it", nonneg=True),
     Option("disorder", "number", 0.0, "random displacement of the fluid particles from the "

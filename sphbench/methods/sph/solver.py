@@ -67,13 +67,28 @@ def check(scene, settings):
     if settings["disorder"] >= 0.5:
         raise ConfigError(src, "sph.disorder", settings["disorder"],
                           "must be in [0, 0.5): a larger displacement can swap neighbours")
-    if scene.media and not settings["background_pressure"]:
+    if scene.media and not settings["background_pressure"] \
+            and settings["formulation"] == "standard":
         # the rest state is then no equilibrium: sum_j m_j (p0/rho_i^2 + p0/rho_j^2) grad W
-        # does not vanish at a density jump (the two-media-z2 scene stops at step 100)
+        # does not vanish at a density jump (the two-media-z2 scene stops at step 100); the
+        # multiphase form's p0 (V_i^2 + V_j^2) grad W does, the lattice volumes being equal
         raise ConfigError(src, "sph.background_pressure", False,
-                          "must be true with [[media]]: with the full pressure the momentum "
-                          "equation puts a force of order p0 (rho2/rho1 - 1) / h on the "
-                          "particles at rest beside a density jump")
+                          "must be true with [[media]] and sph.formulation = standard: with "
+                          "the full pressure the momentum equation puts a force of order "
+                          "p0 (rho2/rho1 - 1) / h on the particles at rest beside a density "
+                          "jump (sph.formulation = multiphase has none)")
+    if any(m.p_inf for m in scene.all_media):
+        # the per-particle stiffened-gas pressure lives in ParticleSystem.pressure only: the
+        # viscosity's sound speed (record_io) and the adami wall state assume the [medium] gas
+        if settings["alpha"] > 0 or settings["beta"] > 0:
+            key = "sph.alpha" if settings["alpha"] > 0 else "sph.beta"
+            raise ConfigError(src, key, settings[key[4:]], "must be 0 with a Tait-type liquid "
+                              "in [[media]] (p_inf): the viscosity's sound speed is the ideal "
+                              "gas's")
+        if settings["boundary"] != "mirror":
+            raise ConfigError(src, "sph.boundary", settings["boundary"], "must be mirror with "
+                              "a Tait-type liquid in [[media]] (p_inf): the other wall states "
+                              "use the [medium] equation of state")
     if settings.get("relax_steps", 0) > 0:
         check_relax(scene, settings)
     treatment(scene, settings).validate()
@@ -103,6 +118,12 @@ class ParticleSystem:
         self._candidates = {}
         self.plen = np.asarray(scene.length, dtype=float)
         self.gamma, self.p0 = scene.medium.gamma, scene.medium.p0
+        # a Tait-type liquid in [[media]]: per-particle gamma and p_inf (stiffened gas)
+        self.eos = None
+        if scene.media:
+            prop = scene.medium_properties(self.parts.x)
+            if prop["p_inf"].any():
+                self.eos = (prop["gamma"], prop["p_inf"])
         self.fixed = self.parts.kind == FIXED
         self.fixed_idx = np.flatnonzero(self.fixed)
         self.identity = np.arange(self.parts.n)
@@ -119,6 +140,9 @@ class ParticleSystem:
 
     # ------------------------------------------------------------------ evaluation
     def pressure(self, rho, u):
+        if self.eos is not None:
+            gamma, p_inf = self.eos
+            return (gamma - 1.0) * rho * u - gamma * p_inf
         return (self.gamma - 1.0) * rho * u
 
     def evaluate(self, x, v, rho, u, t, part=0):
@@ -246,8 +270,9 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
              + sysm.wall.guard_text()
              + (f", a density jump of {_density_ratio(scene):.3g} between [[media]] (the "
                 "light particles beside heavy ones form a stiff mode: the rest state grows "
-                "from a jump of about 10 up, whatever dt; sphbench.methods.sph.theory.spectrum)"
-                if scene.media else ""))
+                "from a jump of about 10 up, whatever dt; sphbench.methods.sph.theory.spectrum;"
+                " try sph.formulation = multiphase)"
+                if scene.media and not sysm.terms.multiphase else ""))
     for name, arr in (("position", x), ("velocity", v), ("density", rho), ("energy", u)):
         bad = ~np.isfinite(arr if arr.ndim == 1 else arr.sum(axis=1))
         if bad.any():
@@ -373,8 +398,11 @@ def _kinetic_energy_limit(sysm, rho, u, ke0):
     potential energy, piston motion); a linear run never holds more than a few times it."""
     scene, P, med = sysm.scene, sysm.parts, sysm.scene.medium
     p_gauge0 = sysm.pressure(rho, u) - med.p0
-    # rho0 c^2 = gamma p0 is the same in every [[media]] box (shared gamma and p0)
-    potential = np.sum(P.m / rho * p_gauge0**2) / (2 * med.rho0 * med.c**2)
+    # rho0 c^2 = gamma p0 is the same in every ideal-gas [[media]] box (shared gamma and p0)
+    if sysm.eos is None:
+        potential = np.sum(P.m / rho * p_gauge0**2) / (2 * med.rho0 * med.c**2)
+    else:       # a Tait-type liquid: K per particle
+        potential = np.sum(P.m / rho * p_gauge0**2 / (2 * scene.medium_properties(P.x)["K"]))
     ke_scale = max(ke0 + potential,
                    0.5 * P.m.sum() * max([abs(p.v0) for p in scene.pistons] + [0.0]) ** 2,
                    # a scene at rest puts in nothing: allow round-off motion (speeds of 1e-8

@@ -25,6 +25,7 @@ class Terms:
     periodic: bool = False              # periodic image particles
     moving_wall: bool = False           # wall position / velocity follow a piston history
     gradient_correction: bool = False   # corrected kernel gradients (L_i + L_j) / 2 grad W
+    multiphase: bool = False            # number-density continuity, momentum, energy
     # the wall treatment (boundary.base.WallTreatment); not part of equality: the compiled
     # pair sums do not depend on it
     wall: object = field(default=None, compare=False)
@@ -35,7 +36,8 @@ class Terms:
 
     def names(self):
         """The active terms, in a fixed order (what the test and the metadata show)."""
-        flags = ("artificial_viscosity", "background_pressure", "gradient_correction")
+        flags = ("artificial_viscosity", "background_pressure", "gradient_correction",
+                 "multiphase")
         walls = self.wall.term_names() if self.wall is not None else ()
         return (ALWAYS + tuple(f for f in flags if getattr(self, f)) + walls
                 + tuple(f for f in ("periodic", "moving_wall") if getattr(self, f)))
@@ -49,6 +51,7 @@ def select_terms(scene, settings):
         artificial_viscosity=settings["alpha"] > 0 or settings["beta"] > 0,
         background_pressure=settings["background_pressure"],
         gradient_correction=settings["gradient_correction"],
+        multiphase=settings["formulation"] == "multiphase",
         wall=treatment(scene, settings),
         periodic="periodic" in walls,
         moving_wall=bool(scene.pistons),

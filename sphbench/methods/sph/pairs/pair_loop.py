@@ -138,6 +138,32 @@ def momentum_corrected(pij, e0, e1, e2):
     return pij * e0, pij * e1, pij * e2
 
 
+# Multiphase (number-density) formulation, sph.formulation = "multiphase" (Hu & Adams 2006;
+# docs/sph-equations.md): the volume V = m / rho of each particle, not its neighbours' masses,
+# weights a pair, so a light particle beside heavy ones is coupled as in its own medium.
+
+@nb.njit(cache=True, inline="always")
+def multiphase_continuity(vdotg, mi, mj):
+    """d rho_i / dt = m_i d sigma_i / dt, d sigma_i / dt = sum_j v_ij . grad_i W_ij: m_i v_ij .
+    grad_i W_ij to i, m_j times the same to j (no neighbour mass)."""
+    return mi * vdotg, mj * vdotg
+
+
+@nb.njit(cache=True, inline="always")
+def multiphase_pressure(Pi, Pj, mi, mj):
+    """The pair force (P_i m_i^2 + P_j m_j^2) grad_i W_ij = (p_i V_i^2 + p_j V_j^2) grad_i W_ij
+    divided by m_i m_j, so that `momentum` (i gets -m_j times it, j +m_i) applies it as it
+    applies P_i + P_j."""
+    return Pi * (mi / mj) + Pj * (mj / mi)
+
+
+@nb.njit(cache=True, inline="always")
+def multiphase_energy(Pei, Pej, visc, vdotg, mi, mj):
+    """d u_i / dt = P_i d rho_i / dt (p_i / rho_i^2 times `multiphase_continuity`, isentropic
+    per particle), plus the viscous heating 1/2 m_j Pi_ij v_ij . grad_i W_ij; to i and to j."""
+    return (Pei * mi + 0.5 * mj * visc) * vdotg, (Pej * mj + 0.5 * mi * visc) * vdotg
+
+
 # ---------------------------------------------------------------- one configuration
 @dataclass
 class PairLoopVariant:
@@ -153,10 +179,11 @@ class PairLoopVariant:
 class PairLoop:
     """Both variants of one configuration; `pick(total)` chooses by particle count."""
 
-    def __init__(self, dim, kid, av, bg, cg):
+    def __init__(self, dim, kid, av, bg, cg, mp=False):
         self.dim, self.kid, self.av, self.bg, self.cg = dim, kid, av, bg, cg
-        self.serial = _variant(dim, kid, av, bg, cg, False)
-        self.parallel = _variant(dim, kid, av, bg, cg, True)
+        self.mp = mp
+        self.serial = _variant(dim, kid, av, bg, cg, False, mp)
+        self.parallel = _variant(dim, kid, av, bg, cg, True, mp)
         self.serial.family = self.parallel.family = self
 
     def pick(self, total):
@@ -165,16 +192,17 @@ class PairLoop:
 
 def make_pair_loop(terms):
     """The compiled pair sums for the terms a run uses (`terms.Terms`: dimension, kernel,
-    artificial viscosity, background subtraction, gradient correction)."""
+    artificial viscosity, background subtraction, gradient correction, multiphase form)."""
     return PairLoop(int(terms.dim), int(terms.kernel_id), bool(terms.artificial_viscosity),
-                    bool(terms.background_pressure), bool(terms.gradient_correction))
+                    bool(terms.background_pressure), bool(terms.gradient_correction),
+                    bool(getattr(terms, "multiphase", False)))
 
 
-def _variant(dim, kid, av, bg, cg, par):
+def _variant(dim, kid, av, bg, cg, par, mp=False):
     moments = _make_moments(dim, kid, par) if cg else None
-    return PairLoopVariant(par, _make_rates(dim, kid, av, bg, cg, par), moments,
-                           _make_rates(dim, kid, av, bg, cg, par, 1),
-                           _make_rates(dim, kid, av, bg, cg, par, 2))
+    return PairLoopVariant(par, _make_rates(dim, kid, av, bg, cg, par, 0, mp), moments,
+                           _make_rates(dim, kid, av, bg, cg, par, 1, mp),
+                           _make_rates(dim, kid, av, bg, cg, par, 2, mp))
 
 
 def n_moments(dim):
@@ -319,12 +347,14 @@ def _make_moments(dim, kid, par):
 
 
 @functools.lru_cache(maxsize=None)
-def _make_rates(dim, kid, av, bg, cg, par, part=0):
+def _make_rates(dim, kid, av, bg, cg, par, part=0, mp=False):
     """Compile (or load from numba's cache) one right-hand-side variant. Every argument is
     frozen into the compiled code, so a switched-off term leaves no trace in it. part: 0 all
     rates, 1 continuity and energy only, 2 momentum only (numba compiles a variant on its first
-    call, so the split ones cost nothing unless the Verlet integrator asks for them)."""
+    call, so the split ones cost nothing unless the Verlet integrator asks for them); mp: the
+    multiphase (number-density) continuity, momentum and energy."""
     DIM, KID, AV, BG, CG, PAR = int(dim), int(kid), bool(av), bool(bg), bool(cg), bool(par)
+    MP = bool(mp)
     PART = int(part)
     CONT, MOM = PART != 2, PART != 1
     PM, PE, M, CS, RH, LC, _ = record_columns(DIM, AV, BG, CG)
@@ -345,6 +375,7 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
         parallel_variant = PAR  # noqa: F841  (numba's cache key, see cells._make_scan)
         correction = CG  # noqa: F841
         which = PART  # noqa: F841
+        multiphase = MP  # noqa: F841
         n = xs.shape[0]
         r2max = (support * h) ** 2
         inv_h = 1.0 / h
@@ -406,19 +437,30 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
                         else:
                             vdotg = vdotx * g      # the same seen from j: v_ji . grad_j W
                         # P_i + P_j: momentum (background-subtracted with BG) and energy
-                        pij = Pmi + rec[j, PM]
+                        mj = rec[j, M]
+                        if MP:
+                            pij = multiphase_pressure(Pmi, rec[j, PM], mi, mj)
+                        else:
+                            pij = Pmi + rec[j, PM]
                         pe = (Pei + rec[j, PE]) if BG else pij
+                        visc = 0.0
                         if AV:
                             visc = artificial_viscosity(vdotx, r2, h, h2eta, alpha, beta, csi,
                                                         rec[j, CS], rhoi, rec[j, RH])
                             pij += visc
                             pe += visc
-                        mj = rec[j, M]
                         if CONT:
-                            to_i, to_j = continuity(vdotg, mi, mj)
-                            dr += to_i
-                            out[j, DR] += to_j
-                            to_i, to_j = energy(pe, vdotg, mi, mj)
+                            if MP:
+                                to_i, to_j = multiphase_continuity(vdotg, mi, mj)
+                                dr += to_i
+                                out[j, DR] += to_j
+                                to_i, to_j = multiphase_energy(Pei, rec[j, PE], visc, vdotg,
+                                                               mi, mj)
+                            else:
+                                to_i, to_j = continuity(vdotg, mi, mj)
+                                dr += to_i
+                                out[j, DR] += to_j
+                                to_i, to_j = energy(pe, vdotg, mi, mj)
                             de += to_i
                             out[j, DU] += to_j
                         if MOM:

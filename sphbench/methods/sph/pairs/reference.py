@@ -77,9 +77,27 @@ def energy(m, pe, vdotg):
     return 0.5 * np.sum(m[None, :] * pe * vdotg, axis=1)
 
 
+# multiphase (number-density) formulation, sph.formulation = "multiphase"
+def multiphase_continuity(m, vdotg):
+    """d rho_i / dt = m_i sum_j v_ij . grad_i W_ij (rho_i = m_i sigma_i, number density)."""
+    return m * np.sum(vdotg, axis=1)
+
+
+def multiphase_pressure(P, m):
+    """Pair term P_i m_i / m_j + P_j m_j / m_i: `momentum` then gives d v_i / dt =
+    -1/m_i sum_j (p_i V_i^2 + p_j V_j^2) grad_i W_ij (V = m / rho)."""
+    return P[:, None] * (m[:, None] / m[None, :]) + P[None, :] * (m[None, :] / m[:, None])
+
+
+def multiphase_energy(m, P_full, visc, vdotg):
+    """d u_i / dt = P_i m_i sum_j v_ij . grad_i W_ij + 1/2 sum_j m_j Pi_ij v_ij . grad_i W_ij."""
+    return P_full * multiphase_continuity(m, vdotg) + 0.5 * np.sum(m[None, :] * visc * vdotg,
+                                                                   axis=1)
+
+
 # ---------------------------------------------------------------- all together
 def rhs_numpy(x, v, rho, p, c, m, active, *, kernel, h, p0, alpha, beta, eta2,
-              background_pressure, gradient_correction=False):
+              background_pressure, gradient_correction=False, multiphase=False):
     """Derivatives (drho, acc, du) for the particles flagged active; the others only act as
     neighbours (ghosts)."""
     dx, r, g = pair_geometry(x, kernel, h)
@@ -90,13 +108,18 @@ def rhs_numpy(x, v, rho, p, c, m, active, *, kernel, h, p0, alpha, beta, eta2,
     vdotg = np.sum(dv * grad, axis=-1)
     vdotx = np.sum(dv * dx, axis=-1)
     P_mom, P_full = pressure_terms(p, rho, p0, background_pressure)
-    pij = P_mom[:, None] + P_mom[None, :]
+    pij = multiphase_pressure(P_mom, m) if multiphase else P_mom[:, None] + P_mom[None, :]
     pe = P_full[:, None] + P_full[None, :]
+    visc = np.zeros_like(pij)
     if alpha > 0 or beta > 0:
         visc = artificial_viscosity(vdotx, r, c, rho, h=h, alpha=alpha, beta=beta, eta2=eta2)
         pij = pij + visc
         pe = pe + visc
-    drho = continuity(m, vdotg)
     acc = momentum(m, pij, grad)
-    du = energy(m, pe, vdotg)
+    if multiphase:
+        drho = multiphase_continuity(m, vdotg)
+        du = multiphase_energy(m, P_full, visc, vdotg)
+    else:
+        drho = continuity(m, vdotg)
+        du = energy(m, pe, vdotg)
     return drho[active], acc[active], du[active]
