@@ -272,7 +272,13 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
                 "light particles beside heavy ones form a stiff mode: the rest state grows "
                 "from a jump of about 10 up, whatever dt; sphbench.methods.sph.theory.spectrum;"
                 " try sph.formulation = multiphase)"
-                if scene.media and not sysm.terms.multiphase else ""))
+                if scene.media and not sysm.terms.multiphase else "")
+             + (f", media of bulk moduli K differing {_bulk_ratio(scene):.3g}-fold (a gas "
+                "beside a liquid): particles whose kernels reach across the interface form a "
+                "fast mode, above 2 / dt at the default dt (sphbench.methods.sph.theory."
+                "spectrum gives omega_max; try sph.integrator = verlet, neutral below "
+                "omega dt = 2, with a smaller sph.dt)"
+                if scene.media and _bulk_ratio(scene) > 2.0 else ""))
     for name, arr in (("position", x), ("velocity", v), ("density", rho), ("energy", u)):
         bad = ~np.isfinite(arr if arr.ndim == 1 else arr.sum(axis=1))
         if bad.any():
@@ -298,6 +304,11 @@ def _guard(sysm, step, t, x, v, rho, u, ke_limit):
         return (f"kinetic energy {ke:.3g} J exceeds the bound {ke_limit:.3g} J (fastest particle "
                 f"{i} at x = {x[i].tolist()}); {cause}")
     return None
+
+
+def _bulk_ratio(scene):
+    k = [m.rho0 * m.c**2 for m in scene.all_media]
+    return max(k) / min(k)
 
 
 def _density_ratio(scene):
