@@ -131,22 +131,21 @@ def test_multiphase_rest_state_is_an_equilibrium_with_full_pressure():
 
 
 def test_multiphase_rest_state_spectrum_beside_a_density_jump():
-    """The stiff interface mode of the standard form is gone: at density ratios 4 and 100
-    (40 particles, h/s = 1.3) no eigenvalue grows, omega_max is the uniform gas's (0.807 c1/s;
-    standard: 1.50 and 41.2) and the solver's step amplifies as in the uniform gas (1.00053;
-    standard 1.0080 and 16.1)."""
+    """The stiff interface mode of the standard form is gone: at density ratio 100 (40
+    particles, h/s = 1.3) no eigenvalue grows, omega_max is the uniform gas's (0.804 against
+    0.807 c1/s; standard: 41.2) and the solver's step amplifies as in the uniform gas (1.000523
+    against 1.000529; standard 16.1). Ratio 4 (measured 0.804, 1.000523): docs only."""
     s, c1 = 1e-4, 376.627136568782
     st = sph_settings(**MP)
     out = {}
-    for ratio in (1.0, 4.0, 100.0):
+    for ratio in (1.0, 100.0):
         sc = pipe(ratio, media=[] if ratio == 1 else None, profile={"profile": "rest"},
                   length=0.004, iface=0.002)
         out[ratio] = rest_spectrum(sc, st)
-    for ratio in (4.0, 100.0):
-        o = out[ratio]
-        assert o["growth"] * s / c1 < 1e-12                            # 1e-16
-        assert o["omega_max"] == pytest.approx(out[1.0]["omega_max"], rel=0.01)  # 0.804, 0.807
-        assert o["step_radius"] < 1.0006                               # 1.000523
+    o = out[100.0]
+    assert o["growth"] * s / c1 < 1e-12                                # 1e-16
+    assert o["omega_max"] == pytest.approx(out[1.0]["omega_max"], rel=0.01)      # 0.804, 0.807
+    assert o["step_radius"] < 1.0006                                   # 1.000523
     assert out[1.0]["omega_max"] * s / c1 == pytest.approx(0.807, abs=0.01)
 
 

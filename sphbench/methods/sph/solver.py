@@ -68,7 +68,7 @@ def check(scene, settings):
         raise ConfigError(src, "sph.disorder", settings["disorder"],
                           "must be in [0, 0.5): a larger displacement can swap neighbours")
     if scene.media and not settings["background_pressure"] \
-            and settings["formulation"] == "standard":
+            and settings.get("formulation", "standard") == "standard":
         # the rest state is then no equilibrium: sum_j m_j (p0/rho_i^2 + p0/rho_j^2) grad W
         # does not vanish at a density jump (the two-media-z2 scene stops at step 100); the
         # multiphase form's p0 (V_i^2 + V_j^2) grad W does, the lattice volumes being equal

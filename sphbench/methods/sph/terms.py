@@ -51,7 +51,7 @@ def select_terms(scene, settings):
         artificial_viscosity=settings["alpha"] > 0 or settings["beta"] > 0,
         background_pressure=settings["background_pressure"],
         gradient_correction=settings["gradient_correction"],
-        multiphase=settings["formulation"] == "multiphase",
+        multiphase=settings.get("formulation", "standard") == "multiphase",
         wall=treatment(scene, settings),
         periodic="periodic" in walls,
         moving_wall=bool(scene.pistons),
