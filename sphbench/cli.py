@@ -1,4 +1,4 @@
-"""The `sphbench` program: run one scene, run a study, benchmark, list scenes and settings.
+"""The `sphbench` program: run a scene or study, export or plot a run, bench, list scenes/settings.
 
 Exit codes: 0 done, 2 bad input (ConfigError, usage) or missing component, 3 unstable run,
 130 interrupted (Ctrl-C), 143 terminated (SIGTERM). Warnings print as one line.
@@ -18,7 +18,7 @@ from pathlib import Path
 from . import __version__, methods, settings
 from .errors import ConfigError, Terminated, UnstableRunError
 
-_RUN_FILES = ("meta.json", "probes.csv", "diagnostics.csv", "scene.json")
+_RUN_FILES = ("meta.json", "probes.csv", "diagnostics.csv", "scene.json", "run.vtkhdf")
 
 
 def repo_root():
@@ -130,6 +130,9 @@ def cmd_run(args):
     ensure_saved(out, result)
     write_scene(out, scene)
     print(_summary(args.method, scene.name, result.cost, out))
+    if args.vtk:
+        from .view.vtkhdf import export_run
+        print(f"VTKHDF file (ParaView): {export_run(out)}")
     return 0
 
 
@@ -189,6 +192,31 @@ def cmd_study(args):
     if args.only:
         print(f"(partial: --only {' '.join(args.only)}; the full report in "
               f"{Path(a['report_dir']).parent}/ is left as it was)")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------
+# sphbench export, plot (sphbench/view/)
+
+
+def cmd_export(args):
+    from .view.rundir import open_run
+    from .view.vtkhdf import FILE_NAME, export_run
+    open_run(args.run_dir, need_scene=False)     # a bad RUN_DIR is reported before --out
+    out = Path(args.run_dir) / FILE_NAME if args.out is None else Path(args.out)
+    writable_file(out, "--out")
+    print(f"VTKHDF file (ParaView): {export_run(args.run_dir, out)}")
+    return 0
+
+
+def cmd_plot(args):
+    from .view.rundir import open_run
+    from .view.plot_run import plot_run
+    open_run(args.run_dir)                 # a bad RUN_DIR is reported before --out
+    out = Path(args.run_dir) / "plots" if args.out is None else Path(args.out)
+    writable_dir(out, "--out")
+    for f in plot_run(args.run_dir, out, animate=args.animate)["files"]:
+        print(f)
     return 0
 
 
@@ -313,7 +341,29 @@ def build_parser():
     r.add_argument("--out", required=True, metavar="DIR", help="run directory to write")
     r.add_argument("--force", action="store_true", help="replace a previous run in DIR")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--vtk", action="store_true",
+                   help="also write DIR/run.vtkhdf, the run for ParaView (as sphbench export)")
     r.set_defaults(func=cmd_run)
+
+    ex = sub.add_parser("export", help="write a run directory as one VTKHDF file (ParaView)",
+                        description="Write a run directory as one VTKHDF file: SPH particles "
+                                    "as time-dependent PolyData, grid methods as ImageData, "
+                                    "sphbench's metadata in /sphbench.")
+    ex.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (sphbench run --out)")
+    ex.add_argument("--out", metavar="FILE", help="output file (default: RUN_DIR/run.vtkhdf)")
+    ex.set_defaults(func=cmd_export)
+
+    pl = sub.add_parser("plot", help="plot a run: fields against the exact solution, probes, "
+                                     "diagnostics",
+                        description="Plot a run directory as PNG: each snapshot's field beside "
+                                    "the exact solution and their difference, the probe "
+                                    "histories, the diagnostics over time.")
+    pl.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (sphbench run --out)")
+    pl.add_argument("--out", metavar="DIR", help="output directory (default: RUN_DIR/plots)")
+    pl.add_argument("--animate", action="store_true",
+                    help="also write the fields over the snapshots as an animation (MP4 where "
+                         "ffmpeg is installed, else GIF)")
+    pl.set_defaults(func=cmd_plot)
 
     s = sub.add_parser("study", help="run a study (cached) and write its report",
                        description="Run every case of a study (finished cases come from the "
