@@ -85,9 +85,18 @@ def field_panel(result, scene, snap):
     panel = {"t": snap.t, "axes": axes, "dims": dims, "points": points, "field": field,
              "z": z, "exact": None, "diff": None}
     if exact_or_none(scene) is None:
-        ex = exact.pressure(scene, points, snap.t).reshape(field.shape)
+        ex = _exact_on_grid(scene, axes, z, points, snap.t).reshape(field.shape)
         panel.update(exact=ex, diff=field - ex)
     return panel
+
+
+def _exact_on_grid(scene, axes, z, points, t):
+    """The exact gauge pressure on the drawn grid: a mode series on its tensor grid (one
+    matrix product per axis, as methods/exact.py does), any other solution point by point."""
+    if exact.kind(scene) == "box_modal":
+        coords = list(axes) + ([np.array([z])] if z is not None else [])
+        return exact.modal_solution(scene).pressure_grid(coords, t)
+    return exact.pressure(scene, points, t)
 
 
 def _rel_l2(panel):
