@@ -72,13 +72,13 @@ def writable_dir(path, option):
     return path
 
 
-def writable_file(path, option):
+def writable_file(path, option, example="bench.md"):
     """`path` must name a file (not a directory) in a directory that can be written."""
     path = Path(path)
     if path.is_dir():
         raise ConfigError(option, option.lstrip("-"), str(path),
                           "is a directory; give a file name, e.g. "
-                          f"{path / 'bench.md'}")
+                          f"{path / example}")
     blocker = next((a for a in path.parents if a.exists() and not a.is_dir()), None)
     if blocker is not None:
         raise ConfigError(option, option.lstrip("-"), str(path),
@@ -204,7 +204,7 @@ def cmd_export(args):
     from .view.vtkhdf import FILE_NAME, export_run
     open_run(args.run_dir, need_scene=False)     # a bad RUN_DIR is reported before --out
     out = Path(args.run_dir) / FILE_NAME if args.out is None else Path(args.out)
-    writable_file(out, "--out")
+    writable_file(out, "--out", FILE_NAME)
     print(f"VTKHDF file (ParaView): {export_run(args.run_dir, out)}")
     return 0
 

@@ -408,3 +408,70 @@ def test_outputs_are_world_readable(tmp_path):
     files = [f for d in ("o", "reports", "c") for f in (tmp_path / d).rglob("*") if f.is_file()]
     assert files and {f.stat().st_mode & 0o777 for f in files} == {0o644}
     assert {e.stat().st_mode & 0o777 for e in (tmp_path / "c").iterdir()} == {0o755}
+
+
+# ---------------------------------------------------------------------------------------------
+# Looking at a run (sphbench plot, sphbench export): a bad RUN_DIR or output place is one
+# error, exit 2, nothing written
+
+
+def _view_run_dir(tmp, snapshots=True, damage=False):
+    """A run directory written by hand (RunWriter, as a method writes one): no method runs."""
+    from sphbench.result import Result, RunWriter, write_scene
+    scene = scene_from_dict(copy.deepcopy(TINY), "tiny.toml")
+    d = tmp / "rundir"
+    writer = RunWriter(d)
+    result = Result("fake", scene.name, {"h": 1e-3, "n": 8}, cost={})
+    if snapshots:
+        for t in scene.snapshots:
+            result.snapshots.append(fake._snapshot(scene, {"h": 1e-3, "n": 8}, t))
+            writer.snapshot(result.snapshots[-1])
+    writer.finish(result, status="ok" if snapshots else "unstable")
+    write_scene(d, scene)
+    if damage:
+        _truncate(d / "snapshot_001.npz")
+    return d
+
+
+VIEW_CASES = {
+    "plot RUN_DIR that does not exist": (lambda tmp: ["plot", "nosuch"],
+                                         ["RUN_DIR", "nosuch", "no such directory"]),
+    "plot RUN_DIR is a file": (lambda tmp: ["plot", "afile"],
+                               ["afile", "is a file, not a run directory"]),
+    "plot RUN_DIR not a run directory": (lambda tmp: ["plot", "adir"],
+                                         ["adir", "not a run directory", "no meta.json"]),
+    "plot run without snapshots": (lambda tmp: ["plot", _view_run_dir(tmp, snapshots=False)],
+                                   ["rundir", "no snapshots", "status 'unstable'"]),
+    "plot run with a damaged snapshot": (lambda tmp: ["plot", _view_run_dir(tmp, damage=True)],
+                                         ["rundir", "damaged run directory", "BadZipFile"]),
+    "plot --out unwritable": (lambda tmp: ["plot", _view_run_dir(tmp), "--out", UNWRITABLE],
+                              ["--out", "cannot write in /proc"]),
+    "plot --out under a file": (lambda tmp: ["plot", _view_run_dir(tmp), "--out", "afile/p"],
+                                ["--out", "afile is a file"]),
+    "export RUN_DIR that does not exist": (lambda tmp: ["export", "nosuch"],
+                                           ["RUN_DIR", "no such directory"]),
+    "export RUN_DIR not a run directory": (lambda tmp: ["export", "adir"], ["no meta.json"]),
+    "export run without snapshots": (
+        lambda tmp: ["export", _view_run_dir(tmp, snapshots=False)], ["no snapshots"]),
+    "export --out is a directory": (lambda tmp: ["export", _view_run_dir(tmp), "--out", "adir"],
+                                    ["--out", "is a directory", "adir/run.vtkhdf"]),
+    "export --out unwritable": (lambda tmp: ["export", _view_run_dir(tmp), "--out",
+                                             UNWRITABLE / "run.vtkhdf"],
+                                ["--out", "cannot write in /proc"]),
+}
+
+
+@pytest.mark.parametrize("name", list(VIEW_CASES))
+def test_bad_run_dir_or_output_for_plot_and_export_is_one_error(name, tmp_path, capsys):
+    make_argv, fragments = VIEW_CASES[name]
+    if "unwritable" in name and not Path("/proc").is_dir():
+        pytest.skip("needs /proc (Linux) for a place nobody can write")
+    argv = make_argv(tmp_path)
+    before = {p for p in tmp_path.rglob("*")}
+    assert sphbench(*argv) == 2
+    out, err = capsys.readouterr()
+    assert err.startswith("sphbench: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err + out
+    for text in fragments:
+        assert text in err
+    assert {p for p in tmp_path.rglob("*")} == before          # nothing written

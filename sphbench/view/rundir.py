@@ -34,8 +34,8 @@ def open_run(path, need_scene=True):
         _fail(path, f"damaged run directory, cannot read it ({what})")
     if not result.snapshots:
         status = result.meta.get("status", "?")
-        _fail(path, f"the run has no snapshots (status {status!r}): nothing to show; record "
-                    "snapshots with the scene's record.snapshots")
+        _fail(path, f"the run has no snapshots (status {status!r}): nothing to show (a run "
+                    "keeps the snapshots of record.snapshots that it reached)")
     scene = None
     scene_file = path / "scene.json"
     if scene_file.is_file():
