@@ -119,8 +119,9 @@ def _title(result, panel):
     return f"{result.method}, t = {panel['t'] * 1e3:.4g} ms{where}"
 
 
-def _images(fig, axs, result, panel, no_exact):
-    """Three images of one snapshot (field, exact, difference); the artists drawn."""
+def _images(fig, axs, result, panel, no_exact, caxes=None):
+    """Three images of one snapshot (field, exact, difference); the artists drawn. `caxes`:
+    fixed axes for the colour bars (an animation redraws into the same places)."""
     (x, y), ext = panel["axes"], None
     ext = [x[0], x[-1], y[0], y[-1]]
     vmax = float(np.max(np.abs(panel["field"])))
@@ -140,7 +141,8 @@ def _images(fig, axs, result, panel, no_exact):
         lim = vmax if k < 2 else (float(np.max(np.abs(arr))) or 1.0)
         im = ax.imshow(arr.T, origin="lower", extent=ext, cmap="RdBu_r", vmin=-lim, vmax=lim,
                        interpolation="nearest", aspect="equal")
-        cb = fig.colorbar(im, ax=ax, shrink=0.85)
+        cb = (fig.colorbar(im, ax=ax, shrink=0.85) if caxes is None
+              else fig.colorbar(im, cax=caxes[k]))
         cb.set_label(PA if k < 2 else f"difference {PA}")
         if k == 2:
             title += f" (rel. L2 {_rel_l2(panel):.3g})"
@@ -261,24 +263,29 @@ def animate_fields(result, scene, panels, path):
     mp4 = animation.writers.is_available("ffmpeg")
     path = Path(path).with_suffix(".mp4" if mp4 else ".gif")
     no_exact = exact_or_none(scene)
+    caxes = None
     if scene.dim == 1:
         fig, axs = plt.subplots(2, 1, figsize=(7, 4.5), gridspec_kw={"height_ratios": [2, 1]})
     else:
-        fig, axs = plt.subplots(1, 3, figsize=(14, 4.2))
+        # image, its colour bar, room for the bar's label and the next image's y label
+        fig, grid = plt.subplots(1, 9, figsize=(15, 4.4),
+                                 gridspec_kw={"width_ratios": [1, 0.05, 0.3] * 3})
+        axs, caxes = grid[0::3], grid[1::3]
+        for spacer in grid[2::3]:
+            spacer.set_axis_off()
 
     def frame(i):
         for ax in np.ravel(axs):
             ax.clear()
-        for cb in list(getattr(fig, "_sphbench_cbs", [])):
-            cb.remove()
-        before = set(fig.axes)
         if scene.dim == 1:
             _lines(axs, result, panels[i])
         else:
-            _images(fig, axs, result, panels[i], no_exact)
-        fig._sphbench_cbs = [a for a in fig.axes if a not in before]
+            for cax in caxes:
+                cax.clear()
+            _images(fig, axs, result, panels[i], no_exact, caxes)
         return []
 
+    fig.subplots_adjust(left=0.05, right=0.97, wspace=0.1, bottom=0.14, top=0.9)
     anim = animation.FuncAnimation(fig, frame, frames=len(panels), blit=False)
     writer = animation.FFMpegWriter(fps=2) if mp4 else animation.PillowWriter(fps=2)
     tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
