@@ -215,8 +215,12 @@ def cmd_plot(args):
     open_run(args.run_dir)                 # a bad RUN_DIR is reported before --out
     out = Path(args.run_dir) / "plots" if args.out is None else Path(args.out)
     writable_dir(out, "--out")
-    for f in plot_run(args.run_dir, out, animate=args.animate)["files"]:
+    from .view.plot_run import error_lines
+    done = plot_run(args.run_dir, out, animate=args.animate)
+    for f in done["files"]:
         print(f)
+    for line in error_lines(done["panels"]):
+        print(line)
     return 0
 
 

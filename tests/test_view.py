@@ -189,8 +189,11 @@ def test_plot_sph_panels_are_the_field_the_exact_solution_and_their_difference(r
         want = exact.pressure(scene, pts, snap.t).reshape(field.shape)
         np.testing.assert_allclose(ex, want, rtol=0, atol=1e-12 * np.abs(want).max())
         np.testing.assert_allclose(diff, field - want, rtol=0, atol=1e-12 * np.abs(want).max())
-        # the error shown in the title is the analyses' measure
+        # the error shown in the title (and printed by the command) is the analyses' measure
         assert P._rel_l2(panel) == pytest.approx(metrics.rel_l2(field, want), rel=1e-12)
+    printed = P.error_lines(out["panels"])
+    assert len(printed) == 2 and all(f"{P._rel_l2(p):.3g}" in line
+                                     for p, line in zip(out["panels"], printed))
 
 
 def _drawn(run_dir):
@@ -211,6 +214,11 @@ def test_plot_grid_run_draws_the_grid_as_it_is(runs):
         # FDTD at three cells per pulse width against the exact series (measured: 0.098 at
         # 0.01 ms, 0.206 at 0.02 ms)
         assert metrics.rel_l2(field, ex) < 0.25
+
+
+def test_many_snapshots_show_eight_rows_from_first_to_last():
+    assert P.rows_shown(3) == [0, 1, 2]
+    assert P.rows_shown(20) == [0, 3, 5, 8, 11, 14, 16, 19]
 
 
 def test_probe_figure_draws_the_probes_and_the_exact_histories(runs):
@@ -245,7 +253,8 @@ def fake_run(monkeypatch, tmp_path):
 
 def test_plot_1d_draws_lines_and_animates(fake_run, capsys):
     assert cli.main(["plot", str(fake_run), "--animate"]) == 0
-    printed = capsys.readouterr().out.split()
+    printed = [ln for ln in capsys.readouterr().out.splitlines()
+               if ln.endswith((".png", ".gif", ".mp4"))]
     names = sorted(Path(p).name for p in printed)
     assert names[:2] == ["fields.gif", "fields.png"] or names[:2] == ["fields.mp4", "fields.png"]
     res, _, _, drawn = _drawn(fake_run)

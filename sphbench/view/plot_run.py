@@ -28,6 +28,7 @@ from .rundir import open_run  # noqa: E402
 from .vtkhdf import regular_grid  # noqa: E402
 
 DPI = 110
+MAX_ROWS = 8                   # snapshots in fields.png (evenly chosen, first and last kept)
 MAX_POINTS_PER_AXIS = 400      # SPH sampling grid, per axis (2-D image, 3-D slice, 1-D line)
 PA = "p - p0 [Pa]"
 
@@ -189,9 +190,19 @@ def fields_figure(result, scene, panels):
         drawn = [_images(fig, axs[i], result, p, no_exact) for i, p in enumerate(panels)]
         drawn = [[None if im is None else np.asarray(im.get_array()).T for im in d]
                  for d in drawn]
-    fig.suptitle(f"{result.scene}: {result.method} gauge pressure", fontsize=11)
+    status = result.meta.get("status", "ok")
+    fig.suptitle(f"{result.scene}: {result.method} gauge pressure"
+                 + ("" if status == "ok" else f" (run status: {status})"), fontsize=11)
     fig.tight_layout()
     return fig, drawn
+
+
+def rows_shown(n, most=MAX_ROWS):
+    """Indices of the snapshots fields.png shows: all of them up to `most`, else `most`
+    evenly spread from the first to the last."""
+    if n <= most:
+        return list(range(n))
+    return sorted({int(round(k * (n - 1) / (most - 1))) for k in range(most)})
 
 
 def probes_figure(result, scene):
@@ -313,15 +324,17 @@ def _save(fig, path):
 def plot_run(run_dir, out_dir=None, animate=False):
     """Write fields.png, probes.png, diagnostics.png (and fields.gif / .mp4 with `animate`)
     of run directory `run_dir` into `out_dir` (default RUN_DIR/plots). Returns a dict: `files`
-    (paths written), `panels` (per snapshot: `field_panel`), `drawn` (per snapshot, the arrays
-    the figure shows: field, exact, difference; for 1-D the line data)."""
+    (paths written), `panels` (per snapshot: `field_panel`), `shown` (the snapshots
+    fields.png shows), `drawn` (per row shown, the arrays the figure shows: field, exact,
+    difference; for 1-D the line data)."""
     result, scene = open_run(run_dir)
     out = Path(run_dir) / "plots" if out_dir is None else Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)       # tight_layout and the like
         panels = [field_panel(result, scene, s) for s in result.snapshots]
-        fig, drawn = fields_figure(result, scene, panels)
+        shown = rows_shown(len(panels))
+        fig, drawn = fields_figure(result, scene, [panels[i] for i in shown])
         files = [_save(fig, out / "fields.png")]
         for name, make in (("probes", probes_figure), ("diagnostics", diagnostics_figure)):
             fig = make(result, scene)
@@ -329,4 +342,15 @@ def plot_run(run_dir, out_dir=None, animate=False):
                 files.append(_save(fig, out / f"{name}.png"))
         if animate:
             files.append(animate_fields(result, scene, panels, out / "fields"))
-    return {"files": files, "panels": panels, "drawn": drawn, "result": result, "scene": scene}
+    return {"files": files, "panels": panels, "shown": shown, "drawn": drawn,
+            "result": result, "scene": scene}
+
+
+def error_lines(panels):
+    """One line per snapshot: its relative L2 error against the exact solution."""
+    lines = []
+    for p in panels:
+        if p["exact"] is not None:
+            lines.append(f"t = {p['t'] * 1e3:.4g} ms: relative L2 error against the exact "
+                         f"solution {_rel_l2(p):.3g}")
+    return lines
