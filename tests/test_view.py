@@ -81,7 +81,7 @@ def test_sph_particles_read_back_as_temporal_polydata(runs):
     res = load_result(runs["sph"])
     with _h5(runs["sph"] / "run.vtkhdf") as f:
         root = f["VTKHDF"]
-        assert _text(root.attrs["Type"]) == "PolyData" and list(root.attrs["Version"]) == [2, 2]
+        assert _text(root.attrs["Type"]) == "PolyData" and list(root.attrs["Version"]) == [2, 0]
         steps = root["Steps"]
         assert steps.attrs["NSteps"] == len(res.snapshots) == 2
         np.testing.assert_array_equal(steps["Values"][:], [s.t for s in res.snapshots])

@@ -26,7 +26,7 @@ import numpy as np
 from ..result import atomic_write, json_default
 from .rundir import open_run, scene_json
 
-VERSION = (2, 2)
+VERSION = (2, 0)          # what it uses (temporal PolyData and ImageData) is VTKHDF 2.0
 TOPOLOGIES = ("Vertices", "Lines", "Polygons", "Strips")    # the order of CellOffsets columns
 FILE_NAME = "run.vtkhdf"
 
