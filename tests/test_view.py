@@ -295,3 +295,28 @@ def test_plot_3d_is_the_mid_plane_of_the_grid(tmp_path):
     ij = np.rint((snap.x[on_plane, :2] - 0.0015) / 3e-3).astype(int)
     np.testing.assert_array_equal(field[ij[:, 0], ij[:, 1]], snap.p[on_plane])
     assert np.max(np.abs(diff)) < 1e-9 * np.max(np.abs(ex))
+
+
+def test_1d_grid_run_is_an_image_of_one_row(fake_run, capsys):
+    assert cli.main(["export", str(fake_run)]) == 0
+    res = load_result(fake_run)
+    with _h5(fake_run / "run.vtkhdf") as f:
+        root = f["VTKHDF"]
+        assert list(root.attrs["WholeExtent"]) == [0, 7, 0, 0, 0, 0]
+        p = root["PointData"]["p"][:]
+        assert p.shape == (2, 8)                      # (time, x): the axes of one point left out
+        np.testing.assert_array_equal(p, [s.p for s in res.snapshots])
+    try:
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+        from vtkmodules.vtkIOHDF import vtkHDFReader
+    except ImportError:
+        return
+    reader = vtkHDFReader()
+    reader.SetFileName(str(fake_run / "run.vtkhdf"))
+    reader.UpdateInformation()
+    for k, snap in enumerate(res.snapshots):
+        reader.SetStep(k)
+        reader.Update()
+        out = reader.GetOutput()
+        assert out.GetDimensions() == (8, 1, 1)
+        np.testing.assert_array_equal(vtk_to_numpy(out.GetPointData().GetArray("p")), snap.p)
