@@ -1,10 +1,11 @@
 """Looking at a run: the VTKHDF file read back (h5py; VTK's own reader where `vtk` is
 importable) and `sphbench plot`'s panels against the snapshots and the exact solution.
 
-One small SPH run and one FDTD run of a 2-D pulse in a 36 mm box (the Gaussian 1e-16 of its peak at the walls, so the exact
-mode series converges in a few dozen modes) (the SPH variant of
-tests/test_sampling.py: spacing 1 mm, h = 1.3 mm, three fixed layers; 40 steps), made through
-the CLI with --vtk, serve every test of this file; the 1-D cases use the fake method."""
+One small SPH run and one FDTD run of a 2-D pulse in a 36 mm box (the Gaussian 1e-16 of its
+peak at the walls, so the exact mode series converges in a few dozen modes), with the SPH
+variant of tests/test_sampling.py (spacing 1 mm, h = 1.3 mm, three fixed layers; 40 steps),
+made through the CLI with --vtk, serve most tests of this file; the 1-D cases use the fake
+method, the 3-D one the exact method."""
 from __future__ import annotations
 
 import json

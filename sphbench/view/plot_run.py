@@ -120,11 +120,16 @@ def _title(result, panel):
     return f"{result.method}, t = {panel['t'] * 1e3:.4g} ms{where}"
 
 
+def _edges(a):
+    """Outer edges of pixels centred on the sample coordinates `a`."""
+    half = 0.5 * (a[-1] - a[0]) / (len(a) - 1) if len(a) > 1 else 0.5
+    return a[0] - half, a[-1] + half
+
+
 def _images(fig, axs, result, panel, no_exact, caxes=None):
     """Three images of one snapshot (field, exact, difference); the artists drawn. `caxes`:
     fixed axes for the colour bars (an animation redraws into the same places)."""
-    (x, y), ext = panel["axes"], None
-    ext = [x[0], x[-1], y[0], y[-1]]
+    ext = [e for a in panel["axes"] for e in _edges(a)]
     vmax = float(np.max(np.abs(panel["field"])))
     if panel["exact"] is not None:
         vmax = max(vmax, float(np.max(np.abs(panel["exact"]))))
