@@ -115,6 +115,8 @@ def cmd_run(args):
     if hasattr(module, "check"):
         module.check(scene, dict(resolved))
     out = _prepare_out(args.out, args.force)
+    out.mkdir(parents=True, exist_ok=True)
+    write_scene(out, scene)        # first: a run that stops early can still be plotted
     progress = not args.no_progress and sys.stderr.isatty()
     try:
         result = module.run(scene, resolved, out_dir=out, progress=progress)

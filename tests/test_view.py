@@ -296,6 +296,16 @@ def test_plot_3d_is_the_mid_plane_of_the_grid(tmp_path):
     ij = np.rint((snap.x[on_plane, :2] - 0.0015) / 3e-3).astype(int)
     np.testing.assert_array_equal(field[ij[:, 0], ij[:, 1]], snap.p[on_plane])
     assert np.max(np.abs(diff)) < 1e-9 * np.max(np.abs(ex))
+    # its VTKHDF image: cell centres, (time, z, y, x)
+    assert cli.main(["export", str(out)]) == 0
+    with _h5(out / "run.vtkhdf") as f:
+        root = f["VTKHDF"]
+        np.testing.assert_allclose(root.attrs["Origin"], [0.0015] * 3, rtol=1e-12)
+        assert list(root.attrs["WholeExtent"]) == [0, 11] * 3
+        p = root["PointData"]["p"][:]
+        assert p.shape == (1, 12, 12, 12)
+        ijk = np.rint((snap.x - 0.0015) / 3e-3).astype(int)
+        np.testing.assert_array_equal(p[0, ijk[:, 2], ijk[:, 1], ijk[:, 0]], snap.p)
 
 
 def test_1d_grid_run_is_an_image_of_one_row(fake_run, capsys):
@@ -321,3 +331,20 @@ def test_1d_grid_run_is_an_image_of_one_row(fake_run, capsys):
         out = reader.GetOutput()
         assert out.GetDimensions() == (8, 1, 1)
         np.testing.assert_array_equal(vtk_to_numpy(out.GetPointData().GetArray("p")), snap.p)
+
+
+def test_an_unstable_run_can_be_exported_and_plotted(monkeypatch, tmp_path, capsys):
+    """The run that stopped is the one to look at: its scene.json is written before it runs,
+    its kept snapshots export and plot, and the figure says its status."""
+    fake.cli_workspace(monkeypatch, tmp_path)
+    fake.CONTROL["unstable_h"] = (1e-3,)          # the guard stops it after one snapshot
+    assert cli.main(["run", "scenes/tiny.toml", "--method", "fake", "--set", "fake.h=1e-3",
+                     "--out", "run", "--no-progress", "--vtk"]) == 3
+    assert cli.main(["export", "run"]) == 0
+    with _h5(tmp_path / "run" / "run.vtkhdf") as f:
+        assert _text(f["sphbench"].attrs["status"]) == "unstable"
+        np.testing.assert_array_equal(f["VTKHDF/Steps/Values"][:], [5e-4])
+    res, scene, panels, drawn = _drawn(tmp_path / "run")
+    assert len(drawn) == 1 and np.array_equal(drawn[0][0], res.snapshots[0].p)
+    assert cli.main(["plot", "run"]) == 0
+    assert (tmp_path / "run" / "plots" / "fields.png").is_file()
