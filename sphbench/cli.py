@@ -1,4 +1,4 @@
-"""The `sphbench` program: run one scene, run a study, benchmark, list scenes and settings.
+"""The `sphbench` program: run a scene or study, export or plot a run, bench, list scenes/settings.
 
 Exit codes: 0 done, 2 bad input (ConfigError, usage) or missing component, 3 unstable run,
 130 interrupted (Ctrl-C), 143 terminated (SIGTERM). Warnings print as one line.
@@ -18,7 +18,7 @@ from pathlib import Path
 from . import __version__, methods, settings
 from .errors import ConfigError, Terminated, UnstableRunError
 
-_RUN_FILES = ("meta.json", "probes.csv", "diagnostics.csv", "scene.json")
+_RUN_FILES = ("meta.json", "probes.csv", "diagnostics.csv", "scene.json", "run.vtkhdf")
 
 
 def repo_root():
@@ -72,13 +72,13 @@ def writable_dir(path, option):
     return path
 
 
-def writable_file(path, option):
+def writable_file(path, option, example="bench.md"):
     """`path` must name a file (not a directory) in a directory that can be written."""
     path = Path(path)
     if path.is_dir():
         raise ConfigError(option, option.lstrip("-"), str(path),
                           "is a directory; give a file name, e.g. "
-                          f"{path / 'bench.md'}")
+                          f"{path / example}")
     blocker = next((a for a in path.parents if a.exists() and not a.is_dir()), None)
     if blocker is not None:
         raise ConfigError(option, option.lstrip("-"), str(path),
@@ -141,6 +141,8 @@ def cmd_run(args):
                           "required (or --dry-run to only print the size estimate)")
     budget.check_fits(est, args.method, scene, max_memory=args.max_memory, force=args.force)
     out = _prepare_out(args.out, args.force)
+    out.mkdir(parents=True, exist_ok=True)
+    write_scene(out, scene)        # first: a run that stops early can still be plotted
     progress = not args.no_progress and sys.stderr.isatty()
     try:
         result = module.run(scene, resolved, out_dir=out, progress=progress)
@@ -156,6 +158,9 @@ def cmd_run(args):
     ensure_saved(out, result)
     write_scene(out, scene)
     print(_summary(args.method, scene.name, result.cost, out))
+    if args.vtk:
+        from .view.vtkhdf import export_run
+        print(f"VTKHDF file (ParaView): {export_run(out)}")
     return 0
 
 
@@ -252,6 +257,35 @@ def _plan_study(path, args):
                               max_memory=args.max_memory, force=args.force,
                               where=f"{path} [{row.case.label}]")
     return False
+
+
+# ---------------------------------------------------------------------------------------------
+# sphbench export, plot (sphbench/view/)
+
+
+def cmd_export(args):
+    from .view.rundir import open_run
+    from .view.vtkhdf import FILE_NAME, export_run
+    open_run(args.run_dir, need_scene=False)     # a bad RUN_DIR is reported before --out
+    out = Path(args.run_dir) / FILE_NAME if args.out is None else Path(args.out)
+    writable_file(out, "--out", FILE_NAME)
+    print(f"VTKHDF file (ParaView): {export_run(args.run_dir, out)}")
+    return 0
+
+
+def cmd_plot(args):
+    from .view.rundir import open_run
+    from .view.plot_run import plot_run
+    open_run(args.run_dir)                 # a bad RUN_DIR is reported before --out
+    out = Path(args.run_dir) / "plots" if args.out is None else Path(args.out)
+    writable_dir(out, "--out")
+    from .view.plot_run import error_lines
+    done = plot_run(args.run_dir, out, animate=args.animate)
+    for f in done["files"]:
+        print(f)
+    for line in error_lines(done["panels"]):
+        print(line)
+    return 0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -434,7 +468,29 @@ def build_parser():
                    help="largest memory a run may plan to use, e.g. 8G (default: 90%% of "
                         "the memory available now)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--vtk", action="store_true",
+                   help="also write DIR/run.vtkhdf, the run for ParaView (as sphbench export)")
     r.set_defaults(func=cmd_run)
+
+    ex = sub.add_parser("export", help="write a run directory as one VTKHDF file (ParaView)",
+                        description="Write a run directory as one VTKHDF file: SPH particles "
+                                    "as time-dependent PolyData, grid methods as ImageData, "
+                                    "sphbench's metadata in /sphbench.")
+    ex.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (sphbench run --out)")
+    ex.add_argument("--out", metavar="FILE", help="output file (default: RUN_DIR/run.vtkhdf)")
+    ex.set_defaults(func=cmd_export)
+
+    pl = sub.add_parser("plot", help="plot a run: fields against the exact solution, probes, "
+                                     "diagnostics",
+                        description="Plot a run directory as PNG: each snapshot's field beside "
+                                    "the exact solution and their difference, the probe "
+                                    "histories, the diagnostics over time.")
+    pl.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (sphbench run --out)")
+    pl.add_argument("--out", metavar="DIR", help="output directory (default: RUN_DIR/plots)")
+    pl.add_argument("--animate", action="store_true",
+                    help="also write the fields over the snapshots as an animation (MP4 where "
+                         "ffmpeg is installed, else GIF)")
+    pl.set_defaults(func=cmd_plot)
 
     s = sub.add_parser("study", help="run a study (cached) and write its report",
                        description="Run every case of a study (finished cases come from the "
