@@ -105,6 +105,8 @@ def _prepare_out(out, force):
 def cmd_run(args):
     from .result import ensure_saved, mark_stopped, mark_unstable, write_scene
     from .scene import load_scene
+    from .study import provenance
+    from .study.executors import numba_threads
 
     scene = load_scene(args.scene)
     overrides = args.set or []
@@ -117,7 +119,9 @@ def cmd_run(args):
     out = _prepare_out(args.out, args.force)
     progress = not args.no_progress and sys.stderr.isatty()
     try:
-        result = module.run(scene, resolved, out_dir=out, progress=progress)
+        with numba_threads(args.threads):
+            prov = provenance.collect("serial", 1, args.threads, args.argv)
+            result = module.run(scene, resolved, out_dir=out, progress=progress)
     except UnstableRunError as exc:
         # Keep the partial run readable (meta.json with status "unstable") before exiting 3.
         mark_unstable(out, args.method, scene, resolved, str(exc))
@@ -129,6 +133,7 @@ def cmd_run(args):
         raise
     ensure_saved(out, result)
     write_scene(out, scene)
+    provenance.stamp_run(out, prov)
     print(_summary(args.method, scene.name, result.cost, out))
     return 0
 
@@ -170,15 +175,24 @@ def find_study(name_or_path):
 
 
 def cmd_study(args):
+    from .study import kinds
     from .study.cache import cache_root
+    from .study.executors import open_plan
     from .study.run import run_study
 
     path = find_study(args.study)
     writable_dir(args.reports, "--reports")
     writable_dir(cache_root(args.cache), "--cache")
-    table = run_study(path, reports_dir=args.reports, cache_dir=args.cache,
-                      progress=not args.no_progress, only=args.only,
-                      retry_failed=args.retry_failed)
+    spread = args.workers is not None or args.scheduler or args.scheduler_file
+    if spread and kinds.benchmark_kind(path) is not None:
+        raise ConfigError(str(path), "benchmark", "--workers",
+                          "a benchmark study times its points on an idle machine: run it "
+                          "without --workers / --scheduler / --scheduler-file")
+    with open_plan(args.workers, args.threads, args.scheduler, args.scheduler_file,
+                   args.cache, argv=args.argv) as plan:
+        table = run_study(path, reports_dir=args.reports, cache_dir=args.cache,
+                          progress=not args.no_progress, only=args.only,
+                          retry_failed=args.retry_failed, plan=plan)
     a = table.attrs
     print(f"{path}: {len(table)} cases, {a['ran']} run, {a['cached']} from the cache, "
           f"{a['failed']} failed")
@@ -211,9 +225,11 @@ def cmd_bench(args):
         print("sphbench: bench is not available in this installation "
               f"(module {BENCH_COMMAND} is missing)", file=sys.stderr)
         return 2
+    from .study.executors import numba_threads
     if args.out is not None:
         writable_file(args.out, "--out")
-    rc = importlib.import_module(BENCH_COMMAND).main(args)
+    with numba_threads(getattr(args, "threads", None)):
+        rc = importlib.import_module(BENCH_COMMAND).main(args)
     return int(rc or 0)
 
 
@@ -298,6 +314,12 @@ def _positive_int(text):
     return value
 
 
+def _threads_option(parser, *aliases):
+    parser.add_argument("--threads", *aliases, dest="threads", type=_positive_int, metavar="K",
+                        help="numba threads of each run (default: numba's, one per core; "
+                             "with --workers / --scheduler: 1)")
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="sphbench", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"sphbench {__version__}")
@@ -313,6 +335,7 @@ def build_parser():
     r.add_argument("--out", required=True, metavar="DIR", help="run directory to write")
     r.add_argument("--force", action="store_true", help="replace a previous run in DIR")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _threads_option(r)
     r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("study", help="run a study (cached) and write its report",
@@ -327,6 +350,16 @@ def build_parser():
     s.add_argument("--retry-failed", action="store_true",
                    help="run again the cases cached as unstable")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _threads_option(s, "--threads-per-case")
+    ex = s.add_argument_group("executors", "where the cases run (default: here, one after "
+                                           "another); see docs/executors.md")
+    ex.add_argument("--workers", type=_positive_int, metavar="N",
+                    help="a Dask LocalCluster of N worker processes, one case each at a time "
+                         "(numba threads per case: --threads, default 1)")
+    ex.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                    help="an existing Dask cluster; the cache must be on a shared file system")
+    ex.add_argument("--scheduler-file", metavar="FILE",
+                    help="an existing Dask cluster by its scheduler file")
     s.set_defaults(func=cmd_study)
 
     b = sub.add_parser("bench", help="cost benchmark (sphbench.bench)",
@@ -341,6 +374,7 @@ def build_parser():
     b.add_argument("--grids", action="store_true",
                    help="also time FDTD, k-Wave and py-pde at equal grid size")
     b.add_argument("--out", metavar="FILE", help="output file")
+    _threads_option(b)
     b.set_defaults(func=cmd_bench)
 
     sc = sub.add_parser("scenes", help="list the scene files",
@@ -384,6 +418,7 @@ def main(argv=None):
         args = parser.parse_args(argv)
     except SystemExit as exc:      # --help (0) or a usage error (2): return, do not exit
         return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
+    args.argv = ["sphbench", *(sys.argv[1:] if argv is None else argv)]   # for provenance
     try:
         old_term = signal.signal(signal.SIGTERM, _raise_terminated)
     except ValueError:             # not the main thread: leave SIGTERM alone

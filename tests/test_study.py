@@ -11,7 +11,7 @@ import pytest
 
 import fake_method as fake
 from sphbench import report
-from sphbench.study import cache, load
+from sphbench.study import cache, load, provenance
 from sphbench.study.run import run_study
 from sphbench.errors import ConfigError
 
@@ -407,7 +407,10 @@ def test_analysis_module_metrics_and_report(tmp_path, monkeypatch):
     assert (table["n_snap"] == 2).all()
     assert set(seen["results"]) == set(table["key"]) and seen["study"].name == "demo"
     assert (seen["out_dir"] / "results.csv").is_file()        # written before report()
-    assert (tmp_path / "reports" / "demo" / "report.md").read_text() == "custom\n"
+    text = (tmp_path / "reports" / "demo" / "report.md").read_text()
+    # the analysis' text under the runner's provenance header (an HTML comment)
+    assert provenance.strip_report_header(text) == "custom\n"
+    assert text.startswith(provenance.HEADER_START) and '"executor": "serial"' in text
 
 
 def test_missing_analysis_module_uses_default(tmp_path):

@@ -10,22 +10,28 @@ to the module registered for its kind, which this runner does not import by name
 """
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import hashlib
 import math
 import re
+import socket
 import sys
+import threading
+import time
+import uuid
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
-from .. import analyses
+from .. import analyses, methods
 from ..errors import ConfigError, UnstableRunError
 from ..report import write_table
-from ..result import ensure_saved, load_result, mark_unstable, read_meta, write_scene
-from . import kinds
+from ..result import ensure_saved, load_result, mark_stopped, mark_unstable, read_meta, write_scene
+from . import claims, kinds
+from . import provenance as provenance_mod
 from .cache import cache_root, commit, discard, key_inputs, load_entry, new_entry
 from .load import load_study, method_module
 
@@ -45,6 +51,9 @@ def _key_record(case):
     return {"key": case.key, **key_inputs(case.scene.raw, case.method, case.settings)}
 
 
+FAILED_STATES = ("unstable", "failed")   # cached outcomes a re-run reports unless retry_failed
+
+
 def _cached(final, retry_failed):
     meta = read_meta(final)
     if meta is None and final.exists():
@@ -56,36 +65,84 @@ def _cached(final, retry_failed):
         if result is None:
             return None        # damaged entry (reported): run again, commit replaces it
         return Outcome("ok", "", result, dict(result.cost))
-    if status == "unstable" and not retry_failed:
-        return Outcome("unstable", meta.get("message", ""), None, dict(meta.get("cost") or {}))
+    if status in FAILED_STATES and not retry_failed:
+        return Outcome(status, meta.get("message", ""), None, dict(meta.get("cost") or {}))
     return None
 
 
-def run_case(case, cache_dir=None, retry_failed=False):
-    """Result of one case: from the cache, else run into a temporary directory and commit it."""
+def _stamp(final):
+    """What identifies the entry now there (to tell whether someone replaced it)."""
+    try:
+        return (final / "meta.json").stat().st_mtime_ns
+    except OSError:
+        return None
+
+
+def run_case(case, cache_dir=None, retry_failed=False, key_record=None, provenance=None,
+             token="", load=True):
+    """Result of one case: from the cache, else run into a temporary directory and commit it.
+
+    The case is claimed first (sphbench.study.claims): when another process is running it,
+    this one waits and takes its result. `key_record` is what cache_key.json stores (default:
+    computed here); `provenance` (the driver's, see provenance.collect) goes into meta.json;
+    load=False returns the outcome without reading the result back (a worker's reply).
+    """
     root = cache_root(cache_dir)
     final = root / case.key
+    before = _stamp(final)
     hit = _cached(final, retry_failed)
     if hit is not None:
         return hit
+    with claims.held(root, case.key, token):
+        # Whoever held the claim before may have finished the case meanwhile; a failed entry is
+        # retried only if it is still the one this call was asked to retry.
+        hit = _cached(final, retry_failed and _stamp(final) == before)
+        if hit is not None:
+            return hit
+        return _run_claimed(case, root, final, key_record or _key_record(case),
+                            provenance_mod.for_run(provenance), load)
+
+
+def _run_claimed(case, root, final, key_record, prov, load):
     module = method_module(case.method)
     tmp = new_entry(root, case.key)
     try:
-        result = module.run(case.scene, dict(case.settings), out_dir=tmp)
-    except UnstableRunError as exc:
-        mark_unstable(tmp, case.method, case.scene, case.settings, str(exc))
-        commit(tmp, final, _key_record(case))
-        meta = read_meta(final) or {}
-        return Outcome("unstable", str(exc), None, dict(meta.get("cost") or {}), ran=True)
-    except BaseException:
-        discard(tmp)
-        raise
-    ensure_saved(tmp, result)
-    write_scene(tmp, case.scene)
-    commit(tmp, final, _key_record(case))
+        try:
+            result = module.run(case.scene, dict(case.settings), out_dir=tmp)
+        except UnstableRunError as exc:
+            mark_unstable(tmp, case.method, case.scene, case.settings, str(exc))
+            provenance_mod.stamp_run(tmp, prov)
+            commit(tmp, final, key_record)
+            meta = read_meta(final) or {}
+            return Outcome("unstable", str(exc), None, dict(meta.get("cost") or {}), ran=True)
+        ensure_saved(tmp, result)
+        write_scene(tmp, case.scene)
+        provenance_mod.stamp_run(tmp, prov)
+        commit(tmp, final, key_record)
+    finally:
+        discard(tmp)           # gone after commit; after an error or SIGTERM, nothing stays
+    if not load:
+        return Outcome("ok", "", None, dict(result.cost), ran=True)
     # Reload from disk so a fresh run and a cached one look the same to the analysis.
     result = load_result(final)
     return Outcome("ok", "", result, dict(result.cost), ran=True)
+
+
+def record_failure(case, cache_dir, message, key_record=None, provenance=None):
+    """Cache `case` as failed (its worker died: killed, out of memory) with `message`, so a
+    re-run reports it and --retry-failed runs it again."""
+    root = cache_root(cache_dir)
+    final = root / case.key
+    with claims.held(root, case.key):
+        if (read_meta(final) or {}).get("status") == "ok":      # someone else finished it
+            return
+        tmp = new_entry(root, case.key)
+        try:
+            mark_stopped(tmp, case.method, case.scene, case.settings, message, "failed")
+            provenance_mod.stamp_run(tmp, provenance_mod.for_run(provenance))
+            commit(tmp, final, key_record or _key_record(case))
+        finally:
+            discard(tmp)
 
 
 def select(study, only=None):
@@ -113,21 +170,217 @@ def report_dir(reports_dir, name, only=None):
     return base / f"only-{labels}"
 
 
-def _progress_enabled(progress):
-    return bool(progress) and sys.stderr.isatty()
+class Progress:
+    """One bar over cases (done / running / failed) in a terminal; outside one, with progress
+    on, a log line per finished case and at least every LOG_EVERY_S, with counts and an ETA."""
+
+    LOG_EVERY_S = 30.0
+
+    def __init__(self, total, enabled):
+        from tqdm import tqdm
+        self.total, self.done, self.failed, self.running, self.cached = total, 0, 0, 0, 0
+        self.tty = bool(enabled) and sys.stderr.isatty()
+        self.log = bool(enabled) and not self.tty
+        self.bar = tqdm(total=total, unit="case", disable=not self.tty, dynamic_ncols=True)
+        self.t0 = self.last = time.monotonic()
+        self.ran_s = 0.0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        if self.log:
+            threading.Thread(target=self._heartbeat, daemon=True).start()
+
+    def _counts(self):
+        return (f"{self.done}/{self.total} done, {self.running} running, "
+                f"{self.failed} failed")
+
+    def _eta(self):
+        ran = self.done - self.cached
+        left = self.total - self.done
+        if ran <= 0 or left <= 0:
+            return ""
+        rate = (time.monotonic() - self.t0) / ran
+        return f", ETA {_duration(rate * left)}"
+
+    def _line(self, text):
+        print(f"sphbench: {text}", file=sys.stderr, flush=True)
+        self.last = time.monotonic()
+
+    def _heartbeat(self):
+        while not self._stop.wait(1.0):
+            with self._lock:
+                if time.monotonic() - self.last >= self.LOG_EVERY_S:
+                    self._line(f"[{self._counts()}{self._eta()}] "
+                               f"{_duration(time.monotonic() - self.t0)} elapsed")
+
+    def start(self, case, n=1):
+        with self._lock:
+            self.running += n
+            if self.tty:
+                self.bar.set_description_str(case.label)
+                self.bar.set_postfix_str(f"{self.running} running, {self.failed} failed")
+
+    def finish(self, case, outcome, running=True):
+        with self._lock:
+            self.done += 1
+            self.running -= 1 if running else 0
+            self.failed += outcome.status != "ok"
+            self.cached += not outcome.ran
+            if self.tty:
+                self.bar.set_postfix_str(f"{self.running} running, {self.failed} failed")
+                self.bar.update(1)
+            elif self.log and (outcome.ran or outcome.status != "ok"):
+                how = "ran" if outcome.ran else "cached"
+                wall = outcome.cost.get("wall_time_s")
+                took = f", {wall:.3g} s" if isinstance(wall, (int, float)) else ""
+                self._line(f"[{self._counts()}{self._eta()}] {case.label}: {outcome.status} "
+                           f"({how}{took})")
+
+    def close(self):
+        self._stop.set()
+        self.bar.close()
 
 
-def run_cases(cases, cache_dir=None, progress=True, retry_failed=False):
-    """Outcomes of `cases`, in order, with a progress bar over cases."""
-    from tqdm import tqdm
-    outcomes = []
-    with tqdm(total=len(cases), unit="case", disable=not _progress_enabled(progress),
-              dynamic_ncols=True) as bar:
-        for case in cases:
-            bar.set_description_str(case.label)
-            outcomes.append(run_case(case, cache_dir, retry_failed))
-            bar.update(1)
-    return outcomes
+def _duration(s):
+    s = int(round(s))
+    return f"{s // 3600}h{s // 60 % 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+
+@dataclass
+class Plan:
+    """How the cases of one study call are run: `executor` a concurrent.futures.Executor
+    (None: serial, in this process), and what goes with each shipped case."""
+    executor: object = None
+    provenance: dict | None = None       # the driver's (provenance.collect)
+    threads: int | None = None           # numba threads inside each shipped case
+    token: str = field(default_factory=lambda: uuid.uuid4().hex)
+    probe: str | None = None             # a file every worker must see (shared cache check)
+    lost_errors: tuple = ()              # exception names meaning "the case killed its worker"
+    lost: list = field(default_factory=list)   # keys still in flight when the run stopped
+
+
+def memory_estimate(case):
+    """Bytes one case needs at most, or None when unknown. No method gives a size estimate yet;
+    when one does, executors size their workers' memory limit from it."""
+    return None
+
+
+def _payload(case, cache_dir, retry_failed, plan):
+    return {"case": case, "key_record": _key_record(case),
+            "cache_dir": str(Path(cache_root(cache_dir)).resolve()),
+            "retry_failed": retry_failed, "threads": plan.threads,
+            "provenance": plan.provenance, "token": plan.token, "probe": plan.probe,
+            "method_module": methods.get(case.method).__name__}
+
+
+def execute(payload):
+    """A shipped case, run where it lands (a worker process): returns only
+    (key, status, message, cost, ran); the driver reads the result from the cache."""
+    case = payload["case"]
+    if payload["probe"] is not None and not Path(payload["probe"]).is_file():
+        raise RuntimeError(f"the cache {payload['cache_dir']} is not visible on "
+                           f"{socket.gethostname()} (no {payload['probe']}); the cache must "
+                           "be on a file system every worker shares")
+    if payload["threads"]:
+        import numba
+        numba.set_num_threads(min(payload["threads"], numba.config.NUMBA_NUM_THREADS))
+    if case.method not in methods.names():        # a plug-in method registered on the driver
+        methods.register(case.method, payload["method_module"])
+    out = run_case(case, payload["cache_dir"], payload["retry_failed"],
+                   payload["key_record"], payload["provenance"], payload["token"], load=False)
+    return case.key, out.status, out.message, out.cost, out.ran
+
+
+def run_cases(cases, cache_dir=None, progress=True, retry_failed=False, plan=None):
+    """Outcomes of `cases`, in order. Cache hits are read here; with plan.executor the misses
+    are shipped to it (after one case per method ran here, so that the workers find every
+    method's kernels compiled), and their results read back from the cache."""
+    plan = plan or Plan()
+    bar = Progress(len(cases), progress)
+    try:
+        if plan.executor is None:
+            return [_run_here(case, cache_dir, retry_failed, plan, bar) for case in cases]
+        return _run_shipped(cases, cache_dir, retry_failed, plan, bar)
+    finally:
+        bar.close()
+
+
+def _run_here(case, cache_dir, retry_failed, plan, bar):
+    bar.start(case)
+    out = run_case(case, cache_dir, retry_failed, provenance=plan.provenance, token=plan.token)
+    bar.finish(case, out)
+    return out
+
+
+def _run_shipped(cases, cache_dir, retry_failed, plan, bar):
+    root = cache_root(cache_dir)
+    outcomes, misses = {}, {}
+    for case in cases:
+        if case.key in outcomes or case.key in misses:
+            continue
+        hit = _cached(root / case.key, retry_failed)
+        if hit is None:
+            misses[case.key] = case
+        else:
+            outcomes[case.key] = hit
+    for case in cases:                       # hits count as done at once
+        if case.key in outcomes:
+            bar.finish(case, outcomes[case.key], running=False)
+    # One case per method here first: N workers compiling the same kernels cold cost N times.
+    first = {}
+    for key, case in misses.items():
+        first.setdefault(case.method, key)
+    for key in first.values():
+        case = misses.pop(key)
+        outcomes[key] = _run_here(case, cache_dir, retry_failed, plan, bar)
+    futures = {}
+    try:
+        for key, case in misses.items():
+            futures[plan.executor.submit(execute, _payload(case, cache_dir, retry_failed,
+                                                           plan))] = case
+            bar.start(case)
+        for fut in concurrent.futures.as_completed(futures):
+            case = futures[fut]
+            outcomes[case.key] = _collect(fut, case, cache_dir, plan)
+            bar.finish(case, outcomes[case.key])
+    finally:
+        pending = [c for f, c in futures.items() if not f.done()]
+        for f in futures:
+            f.cancel()
+        plan.lost = [c.key for c in pending]
+    # every case maps to the outcome of its key; a repeated key is a cache hit, as when serial
+    seen, out = set(), []
+    for case in cases:
+        o = outcomes[case.key]
+        if case.key in seen:
+            o = dataclasses.replace(o, ran=False)
+            bar.finish(case, o, running=False)
+        out.append(o)
+        seen.add(case.key)
+    return out
+
+
+def _collect(fut, case, cache_dir, plan):
+    """The outcome of a shipped case: its result read from the cache, or "failed" with the
+    reason when the case was lost (its worker died, the executor broke)."""
+    try:
+        key, status, message, cost, ran = fut.result()
+    except Exception as exc:             # raised by the case or by the executor
+        if isinstance(exc, ConfigError):
+            raise
+        reason = f"{type(exc).__name__}: {exc}".strip()[-400:]
+        lost = type(exc).__name__ in plan.lost_errors
+        root = cache_root(cache_dir)
+        claims.release_dead(root, case.key, plan.token, force=lost)
+        if lost:
+            message = f"worker died running it ({reason})"
+            record_failure(case, cache_dir, message, _key_record(case), plan.provenance)
+        else:
+            message = f"not run: {reason}"
+        return Outcome("failed", message, None, {}, ran=True)
+    if status == "ok":
+        result = load_result(cache_root(cache_dir) / key)
+        return Outcome("ok", "", result, dict(result.cost), ran=ran)
+    return Outcome(status, message, None, dict(cost or {}), ran=ran)
 
 
 def build_table(study, cases, outcomes, analysis):
@@ -160,25 +413,37 @@ def _analysis_for(study):
 
 
 def run_study(path, reports_dir="reports", cache_dir=None, progress=True, only=None,
-              retry_failed=False):
+              retry_failed=False, plan=None):
     """Run (or load from the cache) every case, write reports/<name>/, return the results table.
 
     The table's `attrs` hold report_dir, results_csv and the counts ran / cached / failed.
     With `only`, the table and report cover just those series and go to
     reports/<name>/only-<labels>/ (`report_dir`), leaving the full report as it was.
+    `plan` (a Plan) says where the cases run (default: here, one after another) and what
+    provenance the runs and the report header record.
     A study file with a [benchmark] table goes to its kind's module (sphbench.study.kinds).
     """
+    plan = plan or Plan()
+    if plan.provenance is None:
+        plan.provenance = provenance_mod.collect()
     kind = kinds.benchmark_kind(path)
     if kind is not None:
-        return kind.run_study(path, reports_dir, cache_dir, progress, only, retry_failed)
+        if plan.executor is not None:
+            raise ConfigError(str(path), "benchmark", "workers",
+                              "a benchmark study times its points on an idle machine: run it "
+                              "without --workers / --scheduler")
+        table = kind.run_study(path, reports_dir, cache_dir, progress, only, retry_failed)
+        provenance_mod.stamp_report(table.attrs["report_dir"], plan.provenance)
+        return table
     study = select(load_study(path), only)
     analysis = _analysis_for(study)
-    outcomes = run_cases(study.cases, cache_dir, progress, retry_failed)
+    outcomes = run_cases(study.cases, cache_dir, progress, retry_failed, plan)
     table = build_table(study, study.cases, outcomes, analysis)
     results = {c.key: o.result for c, o in zip(study.cases, outcomes) if o.status == "ok"}
     out_dir = report_dir(reports_dir, study.name, only)
     csv_path, _ = write_table(table, out_dir / "results", markdown_drop=("key",))
     analysis.report(study, table, results, out_dir)
+    provenance_mod.stamp_report(out_dir, plan.provenance)
     table.attrs.update(report_dir=str(out_dir), results_csv=str(csv_path),
                        ran=sum(o.ran for o in outcomes),
                        cached=sum(not o.ran for o in outcomes),
