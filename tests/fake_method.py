@@ -4,6 +4,11 @@
 """
 from __future__ import annotations
 
+import os
+import signal
+import time
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 
@@ -76,8 +81,40 @@ def _snapshot(scene, s, t):
     return Snapshot(t, x, np.sin(x[:, 0] / s["h"]) * t, np.zeros_like(x))
 
 
+# Cues that reach other processes (study drivers, Dask workers): a directory named by this
+# variable, read at each run. runs.log gets "start|end h pid" lines; a file kill-<h> makes every
+# run of h kill its own process (SIGKILL), kill-once-<h> the first one only; sleep-s holds the
+# seconds each run sleeps.
+CUES_ENV = "SPHBENCH_FAKE_CUES"
+
+
+def _cued(s, when):
+    cues = os.environ.get(CUES_ENV)
+    if not cues:
+        return
+    cues = Path(cues)
+    with open(cues / "runs.log", "a") as f:
+        f.write(f"{when} {s['h']!r} {os.getpid()}\n")
+    if when != "start":
+        return
+    once = cues / f"kill-once-{s['h']!r}"
+    if (cues / f"kill-{s['h']!r}").exists() or _take(once):
+        os.kill(os.getpid(), signal.SIGKILL)
+    if (cues / "sleep-s").exists():
+        time.sleep(float((cues / "sleep-s").read_text()))
+
+
+def _take(path):
+    try:
+        path.unlink()
+        return True
+    except FileNotFoundError:
+        return False
+
+
 def run(scene, s, out_dir=None, progress=False):
     CALLS.append(dict(s))
+    _cued(s, "start")
     if CONTROL["interrupt_on"] == len(CALLS):
         raise KeyboardInterrupt
     writer = RunWriter(out_dir)
@@ -91,4 +128,5 @@ def run(scene, s, out_dir=None, progress=False):
     cost = {"wall_time_s": 0.01, "compile_time_s": 0.0, "steps": 10, "dof": s["n"]}
     result = Result("fake", scene.name, dict(s), snaps, probes, None, cost)
     writer.finish(result)
+    _cued(s, "end")
     return result

@@ -106,9 +106,13 @@ def check_shared_cache(client, root, token):
 def _local_cluster(distributed, workers, threads, cases):
     limits = [m for m in map(memory_estimate, cases) if m is not None]
     kwargs = {"memory_limit": int(1.5 * max(limits))} if limits else {}
-    return distributed.LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-        silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": str(threads)}, **kwargs)
+    import dask
+    # saturation 1: a worker is handed one case at a time, so when it dies only the case it
+    # ran is blamed (and retried, then given up after Dask's allowed-failures deaths)
+    with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
+        return distributed.LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": str(threads)}, **kwargs)
 
 
 def _connect(distributed, scheduler, scheduler_file):
@@ -151,6 +155,7 @@ def open_plan(workers=None, threads=None, scheduler=None, scheduler_file=None, c
             cluster = _local_cluster(distributed, workers, per_case, cases)
             client = distributed.Client(cluster)
             how, count = "dask LocalCluster", workers
+            plan.slots = workers
         else:
             client = _connect(distributed, scheduler, scheduler_file)
             probe, count = check_shared_cache(client, root, plan.token)

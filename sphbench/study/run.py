@@ -256,6 +256,7 @@ class Plan:
     probe: str | None = None             # a file every worker must see (shared cache check)
     lost_errors: tuple = ()              # exception names meaning "the case killed its worker"
     lost: list = field(default_factory=list)   # keys still in flight when the run stopped
+    slots: int | None = None             # cases in flight at once (None: all shipped at once)
 
 
 def memory_estimate(case):
@@ -332,21 +333,27 @@ def _run_shipped(cases, cache_dir, retry_failed, plan, bar):
     for key in first.values():
         case = misses.pop(key)
         outcomes[key] = _run_here(case, cache_dir, retry_failed, plan, bar)
-    futures = {}
+    futures, todo = {}, list(misses.values())
+    todo.reverse()
     try:
-        for key, case in misses.items():
-            futures[plan.executor.submit(execute, _payload(case, cache_dir, retry_failed,
-                                                           plan))] = case
-            bar.start(case)
-        for fut in concurrent.futures.as_completed(futures):
-            case = futures[fut]
-            outcomes[case.key] = _collect(fut, case, cache_dir, plan)
-            bar.finish(case, outcomes[case.key])
+        while todo or futures:
+            # at most plan.slots in flight: a case waits here, not queued on a worker that
+            # may die with it
+            while todo and (plan.slots is None or len(futures) < plan.slots):
+                case = todo.pop()
+                futures[plan.executor.submit(execute, _payload(case, cache_dir, retry_failed,
+                                                               plan))] = case
+                bar.start(case)
+            done, _ = concurrent.futures.wait(futures,
+                                              return_when=concurrent.futures.FIRST_COMPLETED)
+            for fut in done:
+                case = futures.pop(fut)
+                outcomes[case.key] = _collect(fut, case, cache_dir, plan)
+                bar.finish(case, outcomes[case.key])
     finally:
-        pending = [c for f, c in futures.items() if not f.done()]
         for f in futures:
             f.cancel()
-        plan.lost = [c.key for c in pending]
+        plan.lost = [c.key for c in futures.values()]
     # every case maps to the outcome of its key; a repeated key is a cache hit, as when serial
     seen, out = set(), []
     for case in cases:
