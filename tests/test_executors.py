@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+import types
 from pathlib import Path
 
 import pandas as pd
@@ -19,10 +20,11 @@ import pytest
 
 import fake_method as fake
 from sphbench.study import cache, claims, provenance
-from sphbench.study.executors import DASK_LOST
+from sphbench.errors import ConfigError
+from sphbench.study.executors import DASK_LOST, check_shared_cache
 from sphbench.study.run import Plan, run_study
 
-distributed = pytest.importorskip("distributed", reason="needs Dask: pip install -e '.[dask]'")
+NEEDS_DASK = "needs Dask: pip install -e '.[dask]'"
 
 REPO = Path(__file__).resolve().parents[1]
 HS = [1.0e-3, 2.0e-3, 3.0e-3, 4.0e-3, 5.0e-3]
@@ -55,6 +57,7 @@ def cues(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def client(cues):
+    distributed = pytest.importorskip("distributed", reason=NEEDS_DASK)
     import dask
     # no retry after a worker death (Dask's default is 3), so one death fails a case: each
     # death costs a worker restart; saturation 1 (as sphbench's LocalCluster): a worker holds
@@ -123,6 +126,37 @@ def test_local_cluster_gives_the_serial_results(work, client, cues):
     meta = json.loads((Path("cd") / entries[-1] / "meta.json").read_text())
     assert meta["provenance"]["workers"] == 2 and meta["provenance"]["numba_threads"] == 1
     assert serial.attrs["ran"] == 5 and _leftovers("cd") == [] and _leftovers("cs") == []
+
+
+def test_existing_cluster_by_its_address(work, client, cues, capsys):
+    from sphbench import cli
+    argv = ["study", "demo.toml", "--cache", "c", "--reports", "r", "--no-progress",
+            "--scheduler", client.scheduler.address]
+    assert cli.main(argv) == 0
+    assert "5 cases, 5 run, 0 from the cache, 0 failed" in capsys.readouterr().out
+    assert sum(p != os.getpid() for _, p in _runs(cues)) == 4          # on the workers
+    assert _leftovers("c") == []                                       # the probe removed
+    text = Path("r/demo/report.md").read_text()
+    assert f'"executor": "dask {client.scheduler.address}"' in text
+
+
+class _Workers:
+    """A stand-in client: two workers, one of which cannot read the cache."""
+    scheduler = types.SimpleNamespace(address="tcp://10.0.0.1:8786")
+
+    def wait_for_workers(self, n, timeout):
+        pass
+
+    def run(self, fn, path, token):
+        return {"tcp://10.0.0.2:1": fn(path, token),
+                "tcp://10.0.0.3:1": fn(path + ".elsewhere", token)}
+
+
+def test_a_cache_some_workers_cannot_see_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match=r"not visible from 1 of 2 workers \(tcp://10.0.0.3:1: "
+                                          r".*cannot read .*shares"):
+        check_shared_cache(_Workers(), tmp_path / "c", "t0k")
+    assert list((tmp_path / "c").iterdir()) == []                       # probe removed
 
 
 def test_killed_worker_case_is_failed_then_retried(work, client, cues):
@@ -214,6 +248,8 @@ def _started(cues):
 
 @pytest.mark.parametrize("spread", [[], ["--workers", "2"]], ids=["serial", "workers"])
 def test_sigterm_leaves_no_temporary_directories(spread, work, cues):
+    if spread:
+        pytest.importorskip("distributed", reason=NEEDS_DASK)
     # serial: SIGTERM during the driver's own run; workers: during the workers' runs (the
     # driver's warm-up case is short, the cases shipped after it long)
     (cues / "sleep-s").write_text("1" if spread else "60")
@@ -238,7 +274,7 @@ def test_sigterm_leaves_no_temporary_directories(spread, work, cues):
 
 
 def test_slurm_recipe_makes_its_job_script():
-    pytest.importorskip("dask_jobqueue")
+    pytest.importorskip("dask_jobqueue", reason=NEEDS_DASK)
     spec = importlib.util.spec_from_file_location("slurm_cluster",
                                                   REPO / "docs" / "slurm_cluster.py")
     recipe = importlib.util.module_from_spec(spec)

@@ -31,7 +31,8 @@ from . import provenance
 from .cache import cache_root
 from .run import Plan, memory_estimate
 
-CONNECT_TIMEOUT_S = 60
+CONNECT_TIMEOUT_S = 20      # reaching the scheduler
+WORKERS_TIMEOUT_S = 60      # the first worker joining it
 DASK_LOST = ("KilledWorker",)          # Dask gave up on a case whose worker died each try
 
 
@@ -87,11 +88,11 @@ def check_shared_cache(client, root, token):
     probe = root / f".probe-{token}"
     probe.write_text(token)
     try:
-        client.wait_for_workers(1, timeout=CONNECT_TIMEOUT_S)
+        client.wait_for_workers(1, timeout=WORKERS_TIMEOUT_S)
     except Exception:
         probe.unlink(missing_ok=True)
         raise ConfigError("--scheduler", "scheduler", str(client.scheduler.address),
-                          f"no worker joined within {CONNECT_TIMEOUT_S} s") from None
+                          f"no worker joined within {WORKERS_TIMEOUT_S} s") from None
     answers = client.run(_probe_reads, str(probe), token)
     bad = {w: a for w, a in answers.items() if a != "ok"}
     if bad:
@@ -101,6 +102,21 @@ def check_shared_cache(client, root, token):
                           f"({'; '.join(f'{w}: {a}' for w, a in sorted(bad.items()))}); "
                           "put the cache on a file system every worker shares")
     return str(probe), len(answers)
+
+
+def _preload(modules):
+    """Run on every worker at start: import sphbench and the method modules (numba, scipy...)
+    while the driver runs its warm-up cases, instead of before each worker's first case."""
+    import importlib
+    for m in modules:
+        importlib.import_module(m)
+
+
+def _preload_on_workers(distributed, client, mods):
+    # a task pinned to each worker (Client.run would block: it waits for plain functions)
+    for addr in client.scheduler_info()["workers"]:
+        distributed.fire_and_forget(client.submit(
+            _preload, ["sphbench.study.run", *mods], workers=[addr], pure=False))
 
 
 def _local_cluster(distributed, workers, threads, cases):
@@ -160,6 +176,7 @@ def open_plan(workers=None, threads=None, scheduler=None, scheduler_file=None, c
             client = _connect(distributed, scheduler, scheduler_file)
             probe, count = check_shared_cache(client, root, plan.token)
             how = f"dask {client.scheduler.address}"
+        plan.prepare = lambda mods: _preload_on_workers(distributed, client, mods)
         plan.executor = client.get_executor(pure=False)
         plan.probe = probe
         plan.provenance = provenance.collect(how, count, per_case, argv)

@@ -257,6 +257,7 @@ class Plan:
     lost_errors: tuple = ()              # exception names meaning "the case killed its worker"
     lost: list = field(default_factory=list)   # keys still in flight when the run stopped
     slots: int | None = None             # cases in flight at once (None: all shipped at once)
+    prepare: object = None               # prepare(module names): start importing them on workers
 
 
 def memory_estimate(case):
@@ -323,13 +324,14 @@ def _run_shipped(cases, cache_dir, retry_failed, plan, bar):
             misses[case.key] = case
         else:
             outcomes[case.key] = hit
-    for case in cases:                       # hits count as done at once
-        if case.key in outcomes:
-            bar.finish(case, outcomes[case.key], running=False)
+    for key, hit in outcomes.items():        # hits count as done at once
+        bar.finish(next(c for c in cases if c.key == key), hit, running=False)
     # One case per method here first: N workers compiling the same kernels cold cost N times.
     first = {}
     for key, case in misses.items():
         first.setdefault(case.method, key)
+    if plan.prepare is not None and misses:   # the workers import meanwhile
+        plan.prepare(sorted({methods.get(c.method).__name__ for c in misses.values()}))
     for key in first.values():
         case = misses.pop(key)
         outcomes[key] = _run_here(case, cache_dir, retry_failed, plan, bar)
