@@ -281,7 +281,7 @@ def test_slurm_recipe_makes_its_job_script():
     spec.loader.exec_module(recipe)
     cluster = recipe.make_cluster(workers_per_job=4, threads=2, memory="16GB",
                                   walltime="01:30:00", account="acct",
-                                  scheduler_options={"dashboard_address": None})
+                                  scheduler_options={"dashboard_address": ":0"})
     try:
         script = cluster.job_script()
     finally:
@@ -289,3 +289,25 @@ def test_slurm_recipe_makes_its_job_script():
     for line in ("#SBATCH --cpus-per-task=8", "#SBATCH -t 01:30:00", "#SBATCH -A acct",
                  "export NUMBA_NUM_THREADS=2", "--nthreads 1", "--nworkers 4"):
         assert line in script, script
+
+
+def test_outside_a_terminal_progress_is_a_line_per_finished_case(work, capsys):
+    run_study("demo.toml", "r", "c", progress=True)
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 5 and lines[0].startswith("sphbench: [1/5 done, 0 running, 0 failed")
+    assert lines[-1].startswith("sphbench: [5/5 done, 0 running, 0 failed] swept h=0.005: ok")
+    assert "ETA" in lines[0] and "(ran, 0.01 s)" in lines[0]
+    run_study("demo.toml", "r", "c", progress=True)                 # all cached: silent
+    assert capsys.readouterr().err == ""
+
+
+def test_run_records_its_provenance_and_threads(work, capsys):
+    from sphbench import cli
+    argv = ["run", "scenes/tiny.toml", "--method", "fake", "--set", "fake.h=0.001",
+            "--out", "o", "--threads", "1"]
+    assert cli.main(argv) == 0
+    prov = json.loads(Path("o/meta.json").read_text())["provenance"]
+    assert prov["command"] == ["sphbench", *argv] and prov["numba_threads"] == 1
+    assert prov["executor"] == "serial" and prov["workers"] == 1
+    assert len(prov["load_average"]) == 3 and prov["cpu_model"] and prov["versions"]["numba"]
+    assert set(prov) >= {"commit", "dirty", "host", "cpus"}
