@@ -311,3 +311,16 @@ def test_run_records_its_provenance_and_threads(work, capsys):
     assert prov["executor"] == "serial" and prov["workers"] == 1
     assert len(prov["load_average"]) == 3 and prov["cpu_model"] and prov["versions"]["numba"]
     assert set(prov) >= {"commit", "dirty", "host", "cpus"}
+
+
+def test_a_stdlib_process_pool_plugs_in(work, cues):
+    import concurrent.futures
+    import multiprocessing
+    serial = run_study("demo.toml", "rs", "cs", progress=False)
+    with concurrent.futures.ProcessPoolExecutor(
+            2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pooled = run_study("demo.toml", "rp", "cp", progress=False,
+                           plan=Plan(executor=pool, threads=1, slots=2))
+    pd.testing.assert_frame_equal(serial.drop(columns=TIMING), pooled.drop(columns=TIMING))
+    assert pooled.attrs["ran"] == 5
+    assert sum(p != os.getpid() for _, p in _runs(cues)) == 4         # in the pool's processes
