@@ -33,6 +33,7 @@ from .run import Plan, memory_estimate
 
 CONNECT_TIMEOUT_S = 20      # reaching the scheduler
 WORKERS_TIMEOUT_S = 60      # the first worker joining it
+WORKER_BASE_BYTES = 1 << 30  # a worker process with sphbench, numba and its kernels loaded
 DASK_LOST = ("KilledWorker",)          # Dask gave up on a case whose worker died each try
 
 
@@ -121,7 +122,14 @@ def _preload_on_workers(distributed, client, mods):
 
 def _local_cluster(distributed, workers, threads, cases):
     limits = [m for m in map(memory_estimate, cases) if m is not None]
-    kwargs = {"memory_limit": int(1.5 * max(limits))} if limits else {}
+    kwargs = {}
+    if limits:
+        # Dask's default share of the machine, or more when the largest case needs it (the
+        # estimate with room to spare plus a worker's own footprint); the nanny restarts a
+        # worker past 95 % of it, which fails that case
+        from distributed.system import MEMORY_LIMIT
+        need = int(1.5 * max(limits)) + WORKER_BASE_BYTES
+        kwargs["memory_limit"] = min(MEMORY_LIMIT, max(MEMORY_LIMIT // workers, need))
     import dask
     # saturation 1: a worker is handed one case at a time, so when it dies only the case it
     # ran is blamed (and retried, then given up after Dask's allowed-failures deaths)

@@ -261,9 +261,11 @@ class Plan:
 
 
 def memory_estimate(case):
-    """Bytes one case needs at most, or None when unknown. No method gives a size estimate yet;
-    when one does, executors size their workers' memory limit from it."""
-    return None
+    """Bytes one case plans to use at most (its method's size estimate, sphbench.budget), or
+    None for a method without one; executors size their workers' memory limit from it."""
+    from .. import budget
+    est = budget.estimate_of(case.method, case.scene, case.settings)
+    return None if est is None else int(est.bytes)
 
 
 def _payload(case, cache_dir, retry_failed, plan):

@@ -26,12 +26,29 @@ SETTINGS = (
     Option("eta2", "number", 0.01, "eta^2 / h^2 in the viscosity denominator", positive=True),
     Option("background_pressure", "bool", False,
            "subtract p0 in the momentum equation (p - p0)"),
+    Option("artificial_stress", "number", 0.0, "Monaghan's (2000) artificial stress eps "
+           "against the tensile instability: a pair in tension (P = p / rho^2 < 0 in the "
+           "momentum equation, gauge with background_pressure) gets the repulsion "
+           "(R_i + R_j) f_ij^n, R = eps |P|, f_ij = W(r_ij) / W(spacing); 0: off "
+           "(docs/sph-equations.md)", nonneg=True),
+    Option("artificial_stress_n", "number", 4.0, "the exponent n of f_ij^n in the "
+           "artificial stress", positive=True),
+    Option("shift_coefficient", "number", 0.0, "particle shifting during the run, against "
+           "clumping in tension: every step dr = -A h^2 grad C (A = this; C the kernel sum of "
+           "volumes), density and energy Taylor-corrected (methods/sph/shifting.py); 0: off",
+           nonneg=True),
     Option("mass", "number", None, "particle mass [kg]; default rho0 * spacing^dim",
            positive=True, optional=True),
     Option("guard_interval", "int", 100, "steps between runtime health checks", positive=True),
     Option("gradient_correction", "bool", False, "corrected SPH: kernel gradients "
            "(L_i + L_j) / 2 grad W with L_i the inverse moment matrix, exact for linear "
            "fields on any arrangement and at cut supports"),
+    Option("formulation", "string", "standard", "the pair sums: standard (continuity and "
+           "momentum weighted by the neighbours' masses m_j) or multiphase (Hu & Adams 2006 "
+           "number density: d rho_i/dt = m_i sum_j v_ij . grad W, force (p_i V_i^2 + p_j V_j^2) "
+           "grad W, V = m / rho; stable and consistent across large density jumps between "
+           "[[media]]); see docs/sph-equations.md",
+           choices=("standard", "multiphase")),
     Option("skin", "number", 0.05, "neighbour-list skin, a fraction of the kernel support: "
            "the list is reused until particles have moved half of it", nonneg=True),
     Option("disorder", "number", 0.0, "random displacement of the fluid particles from the "
