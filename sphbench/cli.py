@@ -474,7 +474,7 @@ def build_parser():
                    help="cache directory (default: $SPHBENCH_CACHE or ./.sphbench_cache)")
     s.add_argument("--only", nargs="+", metavar="LABEL", help="run only these series")
     s.add_argument("--retry-failed", action="store_true",
-                   help="run again the cases cached as unstable")
+                   help="run again the cases cached as unstable or failed (a worker died)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.add_argument("--dry-run", action="store_true",
                    help="print each case's size, memory and estimated time; run nothing")
