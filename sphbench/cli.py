@@ -121,6 +121,8 @@ def find_scene(name_or_path):
 def cmd_run(args):
     from .result import ensure_saved, mark_stopped, mark_unstable, write_scene
     from .scene import load_scene
+    from .study import provenance
+    from .study.executors import numba_threads
 
     scene = load_scene(find_scene(args.scene))
     overrides = args.set or []
@@ -145,7 +147,9 @@ def cmd_run(args):
     write_scene(out, scene)        # first: a run that stops early can still be plotted
     progress = not args.no_progress and sys.stderr.isatty()
     try:
-        result = module.run(scene, resolved, out_dir=out, progress=progress)
+        with numba_threads(args.threads):
+            prov = provenance.collect("serial", 1, args.threads, args.argv)
+            result = module.run(scene, resolved, out_dir=out, progress=progress)
     except UnstableRunError as exc:
         # Keep the partial run readable (meta.json with status "unstable") before exiting 3.
         mark_unstable(out, args.method, scene, resolved, str(exc))
@@ -157,6 +161,7 @@ def cmd_run(args):
         raise
     ensure_saved(out, result)
     write_scene(out, scene)
+    provenance.stamp_run(out, prov)
     print(_summary(args.method, scene.name, result.cost, out))
     if args.vtk:
         from .view.vtkhdf import export_run
@@ -201,7 +206,9 @@ def find_study(name_or_path):
 
 
 def cmd_study(args):
+    from .study import kinds
     from .study.cache import cache_root
+    from .study.executors import open_plan
     from .study.run import run_study
 
     path = find_study(args.study)
@@ -209,9 +216,21 @@ def cmd_study(args):
         return 0
     writable_dir(args.reports, "--reports")
     writable_dir(cache_root(args.cache), "--cache")
-    table = run_study(path, reports_dir=args.reports, cache_dir=args.cache,
-                      progress=not args.no_progress, only=args.only,
-                      retry_failed=args.retry_failed)
+    spread = args.workers is not None or args.scheduler or args.scheduler_file
+    if spread and kinds.benchmark_kind(path) is not None:
+        raise ConfigError(str(path), "benchmark", "--workers",
+                          "a benchmark study times its points on an idle machine: run it "
+                          "without --workers / --scheduler / --scheduler-file")
+    cases = ()
+    if args.workers is not None:      # their size estimates set the workers' memory limit
+        from .study.load import load_study
+        from .study.run import select
+        cases = select(load_study(path), args.only).cases
+    with open_plan(args.workers, args.threads, args.scheduler, args.scheduler_file,
+                   args.cache, cases=cases, argv=args.argv) as plan:
+        table = run_study(path, reports_dir=args.reports, cache_dir=args.cache,
+                          progress=not args.no_progress, only=args.only,
+                          retry_failed=args.retry_failed, plan=plan)
     a = table.attrs
     print(f"{path}: {len(table)} cases, {a['ran']} run, {a['cached']} from the cache, "
           f"{a['failed']} failed")
@@ -307,9 +326,11 @@ def cmd_bench(args):
         print("sphbench: bench is not available in this installation "
               f"(module {BENCH_COMMAND} is missing)", file=sys.stderr)
         return 2
+    from .study.executors import numba_threads
     if args.out is not None:
         writable_file(args.out, "--out")
-    rc = importlib.import_module(BENCH_COMMAND).main(args)
+    with numba_threads(getattr(args, "threads", None)):
+        rc = importlib.import_module(BENCH_COMMAND).main(args)
     return int(rc or 0)
 
 
@@ -445,6 +466,12 @@ def _positive_int(text):
     return value
 
 
+def _threads_option(parser, *aliases):
+    parser.add_argument("--threads", *aliases, dest="threads", type=_positive_int, metavar="K",
+                        help="numba threads of each run (default: numba's, one per core; "
+                             "with --workers / --scheduler: 1)")
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="sphbench", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"sphbench {__version__}")
@@ -470,6 +497,7 @@ def build_parser():
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--vtk", action="store_true",
                    help="also write DIR/run.vtkhdf, the run for ParaView (as sphbench export)")
+    _threads_option(r)
     r.set_defaults(func=cmd_run)
 
     ex = sub.add_parser("export", help="write a run directory as one VTKHDF file (ParaView)",
@@ -502,7 +530,7 @@ def build_parser():
                    help="cache directory (default: $SPHBENCH_CACHE or ./.sphbench_cache)")
     s.add_argument("--only", nargs="+", metavar="LABEL", help="run only these series")
     s.add_argument("--retry-failed", action="store_true",
-                   help="run again the cases cached as unstable")
+                   help="run again the cases cached as unstable or failed (a worker died)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.add_argument("--dry-run", action="store_true",
                    help="print each case's size, memory and estimated time; run nothing")
@@ -510,6 +538,16 @@ def build_parser():
     s.add_argument("--max-memory", metavar="SIZE",
                    help="largest memory one case may plan to use, e.g. 8G (default: 90%% of "
                         "the memory available now)")
+    _threads_option(s, "--threads-per-case")
+    ex = s.add_argument_group("executors", "where the cases run (default: here, one after "
+                                           "another); see docs/executors.md")
+    ex.add_argument("--workers", type=_positive_int, metavar="N",
+                    help="a Dask LocalCluster of N worker processes, one case each at a time "
+                         "(numba threads per case: --threads, default 1)")
+    ex.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                    help="an existing Dask cluster; the cache must be on a shared file system")
+    ex.add_argument("--scheduler-file", metavar="FILE",
+                    help="an existing Dask cluster by its scheduler file")
     s.set_defaults(func=cmd_study)
 
     b = sub.add_parser("bench", help="cost benchmark (sphbench.bench)",
@@ -524,6 +562,7 @@ def build_parser():
     b.add_argument("--grids", action="store_true",
                    help="also time FDTD, k-Wave and py-pde at equal grid size")
     b.add_argument("--out", metavar="FILE", help="output file")
+    _threads_option(b)
     b.set_defaults(func=cmd_bench)
 
     sc = sub.add_parser("scenes", help="list the scene files",
@@ -577,6 +616,7 @@ def main(argv=None):
         args = parser.parse_args(argv)
     except SystemExit as exc:      # --help (0) or a usage error (2): return, do not exit
         return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
+    args.argv = ["sphbench", *(sys.argv[1:] if argv is None else argv)]   # for provenance
     try:
         old_term = signal.signal(signal.SIGTERM, _raise_terminated)
     except ValueError:             # not the main thread: leave SIGTERM alone

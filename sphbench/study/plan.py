@@ -18,7 +18,7 @@ class PlannedCase(NamedTuple):
 
 def is_cached(root, key, retry_failed=False):
     status = (read_meta(root / key) or {}).get("status")
-    return status == "ok" or (status == "unstable" and not retry_failed)
+    return status == "ok" or (status in ("unstable", "failed") and not retry_failed)
 
 
 def plan_cases(path, cache_dir=None, only=None, retry_failed=False):
