@@ -248,9 +248,9 @@ def _plan_study(path, args):
     """Size every case the cache does not hold before any runs: refuse one that does not fit
     (memory, or over an hour without --force); with --dry-run print them all and return True."""
     from . import budget
-    from .study.plan import plan_cases
+    from .study.preview import preview_cases
 
-    plan = plan_cases(path, args.cache, args.only, args.retry_failed)
+    plan = preview_cases(path, args.cache, args.only, args.retry_failed)
     if plan is None:                  # a benchmark study: its own runner sizes itself
         return False
     if args.dry_run:
@@ -337,7 +337,7 @@ def cmd_bench(args):
 def cmd_studies(args):
     """Each study file: its cases, how many the cache holds, the estimated time of the rest."""
     from . import budget
-    from .study.plan import plan_cases
+    from .study.preview import preview_cases
 
     if args.paths:
         files = []
@@ -350,7 +350,7 @@ def cmd_studies(args):
     model, bad = budget.load_cost_model(), 0
     for name, f in files:
         try:
-            plan = plan_cases(f, args.cache)
+            plan = preview_cases(f, args.cache)
         except ConfigError as exc:
             bad += 1
             print(f"sphbench: error: invalid study: {exc}", file=sys.stderr)

@@ -10,7 +10,7 @@ from .cache import cache_root
 from .load import load_study
 
 
-class PlannedCase(NamedTuple):
+class PreviewedCase(NamedTuple):
     case: object
     cached: bool          # the cache holds its result (a failed one too, unless retried)
     estimate: object      # methods' Estimate, None for a method without one
@@ -21,8 +21,8 @@ def is_cached(root, key, retry_failed=False):
     return status == "ok" or (status in ("unstable", "failed") and not retry_failed)
 
 
-def plan_cases(path, cache_dir=None, only=None, retry_failed=False):
-    """PlannedCase per case of the study file (restricted to `only`), or None for a study of
+def preview_cases(path, cache_dir=None, only=None, retry_failed=False):
+    """PreviewedCase per case of the study file (restricted to `only`), or None for a study of
     another kind (a [benchmark] table), which sizes its own work."""
     from .. import budget
     from .run import select
@@ -31,6 +31,6 @@ def plan_cases(path, cache_dir=None, only=None, retry_failed=False):
         return None
     study = select(load_study(path), only)
     root = cache_root(cache_dir)
-    return [PlannedCase(c, is_cached(root, c.key, retry_failed),
+    return [PreviewedCase(c, is_cached(root, c.key, retry_failed),
                         budget.estimate_of(c.method, c.scene, c.settings))
             for c in study.cases]
