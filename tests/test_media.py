@@ -330,8 +330,8 @@ def test_sph_z10_is_unstable_at_the_interface():
 def test_sph_rest_state_spectrum_beside_a_density_jump():
     """Linearised SPH rates about rest (40 particles; 60 and 120 give the same numbers):
     eigenvalues stable at density ratio 1 and 4, growing at 100, whose fastest mode (the light
-    particles beside heavy ones) also breaks the leapfrog limit of the default dt; and the
-    spectral radius of the solver's step, whose weak growth ~ (omega dt)^4 / 8 the stiff
+    particles beside heavy ones) also breaks the verlet limit 2 / omega_max of the default dt;
+    and the spectral radius of the leapfrog step, whose weak growth ~ (omega dt)^4 / 4 the stiff
     interface mode makes large (measured 1.00053 uniform, 1.0080 at ratio 4, 16.1 at 100)."""
     s, c1 = 1e-4, 376.627136568782
     st = sph_settings()
@@ -340,14 +340,14 @@ def test_sph_rest_state_spectrum_beside_a_density_jump():
         sc = pipe(ratio, media=[] if ratio == 1 else None, profile={"profile": "rest"},
                   length=0.004, iface=0.002)
         out[ratio] = rest_spectrum(sc, st)
-        for k, unit in (("growth", s / c1), ("omega_max", s / c1), ("dt_leapfrog", c1 / s)):
+        for k, unit in (("growth", s / c1), ("omega_max", s / c1), ("dt_stable", c1 / s)):
             out[ratio][k] *= unit
     assert out[1.0]["growth"] < 1e-12 and out[4.0]["growth"] < 1e-12     # 1e-16
     assert out[100.0]["growth"] > 1e-2                                    # 3.7e-2 c1 / s
     assert out[1.0]["omega_max"] == pytest.approx(0.807, abs=0.01)
     assert out[4.0]["omega_max"] == pytest.approx(1.499, abs=0.01)
     default_dt = 0.5 * sph.CFL * 1.3                                      # in s / c1
-    assert out[4.0]["dt_leapfrog"] > 4 * default_dt
-    assert out[100.0]["dt_leapfrog"] < default_dt / 4                     # 0.049 vs 0.26
+    assert out[4.0]["dt_stable"] > 4 * default_dt
+    assert out[100.0]["dt_stable"] < default_dt / 4                     # 0.049 vs 0.26
     r = {k: v["step_radius"] for k, v in out.items()}
     assert r[1.0] < 1.001 and 1.004 < r[4.0] < 1.012 and r[100.0] > 10

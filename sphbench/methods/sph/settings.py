@@ -15,12 +15,14 @@ SETTINGS = (
     *boundary.options(),
     Option("dt", "number", None, "time step [s]; default: half the stability limit",
            positive=True, optional=True),
-    Option("integrator", "string", "leapfrog", "time integration: leapfrog (kick-drift-"
-           "kick, one evaluation per step, the rates at the end predicted from the old ones; "
-           "acoustic modes grow by about (omega dt)^4 / 8 per step) or verlet (density and "
-           "energy advanced with the half-step velocity, then the momentum rates: two split "
-           "passes per step, acoustic modes neutral for omega dt < 2)",
-           choices=("leapfrog", "verlet")),
+    Option("integrator", "string", "verlet", "time integration: verlet (density and energy "
+           "advanced with the half-step velocity, then the momentum rates at the new density: "
+           "two split passes per step, the second reusing the first's kernel gradients; every "
+           "acoustic mode neutral for omega dt < 2, at the stated limit omega_max dt <= 0.6) "
+           "or leapfrog (kick-drift-kick, one evaluation per step, the rates at the end "
+           "predicted from the old ones; acoustic modes grow by about (omega dt)^4 / 8 per "
+           "step at any dt: for short runs, and the paper's studies); docs/sph-integrators.md",
+           choices=("verlet", "leapfrog")),
     Option("alpha", "number", 0.0, "Monaghan artificial viscosity alpha", nonneg=True),
     Option("beta", "number", 0.0, "Monaghan artificial viscosity beta", nonneg=True),
     Option("eta2", "number", 0.01, "eta^2 / h^2 in the viscosity denominator", positive=True),

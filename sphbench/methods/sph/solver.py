@@ -1,9 +1,10 @@
 """SPH method: `check(scene, settings)` before any work, `run(scene, settings, out_dir)`.
 
-Time integration, `sph.integrator`: `_leapfrog_step` (kick-drift-kick, one evaluation per step,
-the rates at the end predicted from the old ones) or `_verlet_step` (density and energy
-advanced with the half-step velocity, then the momentum rates). Their updates and how each
-treats the acoustic oscillation: docs/sph-integrators.md.
+Time integration, `sph.integrator`: `_verlet_step` (the default: density and energy advanced
+with the half-step velocity, then the momentum rates, whose pass reuses the first pass's
+kernel gradients) or `_leapfrog_step` (kick-drift-kick, one evaluation per step, the rates at
+the end predicted from the old ones). Their updates, amplification factors and cost:
+docs/sph-integrators.md.
 """
 from __future__ import annotations
 
@@ -297,11 +298,15 @@ def warmup(scene, settings, n_particles=0):
     gx, gv, gsrc = terms.wall.ghosts(x, v, sm.radius, 0.0)
     X, V = np.concatenate([x, gx]), np.concatenate([v, gv])
     ones = np.ones(len(X))
+    phys = dict(p0=scene.medium.p0, gamma=scene.medium.gamma, alpha=settings["alpha"],
+                beta=settings["beta"], eta2=settings["eta2"])
     for par in (False, True) if n_particles >= PARALLEL_MIN else (False,):
         pair_rates(loop, X, V, ones, ones * scene.medium.p0, ones * 1e-3, len(x),
-                   smoothing=sm, p0=scene.medium.p0, gamma=scene.medium.gamma,
-                   alpha=settings["alpha"], beta=settings["beta"], eta2=settings["eta2"],
-                   parallel=par)
+                   smoothing=sm, parallel=par, **phys)
+        if settings["integrator"] == "verlet":      # its split passes
+            pl = PairList(loop, sm, 0.0, par).build(X, len(x))
+            for part in (1, 2):
+                pl.rates(X, V, ones, ones * scene.medium.p0, ones * 1e-3, part=part, **phys)
     cstart, cand = sample_candidates(x[:1], X, sm.radius)
     shepard_sample(x[:1].copy(), X, np.arange(len(X)), cstart, cand, ones, ones, ones, sm.h,
                    sm.kappa, 1.0, sm.kid)
@@ -345,8 +350,9 @@ def _leapfrog_step(sysm, x, v, rho, u, rates, dt, t, movable, buf):
 def _verlet_step(sysm, x, v, rho, u, rates, dt, t, movable, buf):
     """Velocity Verlet from t - dt to t, in place, with density and energy as the positions of
     the acoustic oscillation: kick v only, drift, rho and u updated with the half-step
-    velocity (continuity and energy pass), the momentum pass at the new state, kick v. Returns
-    the rates, or None where the positions went non-finite."""
+    velocity (continuity and energy pass), the momentum pass at the new state (same positions:
+    it reads the kernel gradients the first pass stored), kick v. Returns the rates, or None
+    where the positions went non-finite."""
     drho, acc, du = rates
     half = 0.5 * dt
     kick(v, rho, u, acc, buf.zero_n, buf.zero_n, half)
