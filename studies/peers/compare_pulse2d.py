@@ -19,7 +19,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 SCENE = REPO / "studies" / "scenes" / "pulse-2d.toml"
 SPH_SETTINGS = ["sph.spacing=1.875e-3", "sph.h=2.5e-3", "sph.boundary=fixed_layers",
-                "sph.dt=5e-7", "sph.mass=3.52e-6"]
+                "sph.dt=5e-7", "sph.mass=3.52e-6", "sph.integrator=leapfrog"]
 
 
 def load():

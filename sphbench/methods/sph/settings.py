@@ -18,9 +18,10 @@ SETTINGS = (
     Option("integrator", "string", "verlet", "time integration: verlet (density and energy "
            "advanced with the half-step velocity, then the momentum rates at the new density: "
            "two split passes per step, the second reusing the first's kernel gradients; every "
-           "acoustic mode neutral for omega dt < 2, at the stated limit omega_max dt <= 0.6) "
+           "acoustic mode neutral for omega dt < 2; at the stated limit omega_max dt = 0.34 "
+           "to 0.62) "
            "or leapfrog (kick-drift-kick, one evaluation per step, the rates at the end "
-           "predicted from the old ones; acoustic modes grow by about (omega dt)^4 / 8 per "
+           "predicted from the old ones; acoustic modes grow by about (omega dt)^4 / 4 per "
            "step at any dt: for short runs, and the paper's studies); docs/sph-integrators.md",
            choices=("verlet", "leapfrog")),
     Option("alpha", "number", 0.0, "Monaghan artificial viscosity alpha", nonneg=True),
