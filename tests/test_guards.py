@@ -4,7 +4,8 @@ marks its run directory "unstable", and keeps the snapshot it finished before th
 with finite values.
 
 sph, fdtd and pypde blow up from the time step alone (3 x the stated limit: the guard fires at
-the first or second check, steps 5-15). k-Wave's k-space-corrected scheme does not: in this
+the first or second check, steps 5-15; sph with its leapfrog, pinned here: the default verlet is
+still neutral at 3 x, omega_max dt = 1.86 < 2, docs/sph-integrators.md). k-Wave's k-space-corrected scheme does not: in this
 homogeneous lossless medium every mode obeys p^{n+1} - 2 cos(c|k|dt) p^n + p^{n-1} = 0, bounded
 at any dt, so its stated limit 2 / (pi sqrt(d)) is an accuracy limit (checked below at 10 x the
 limit: energy kept to 1e-12, no guard stop); its guard is tested by an injected growth of the
@@ -50,7 +51,8 @@ def _check_stopped_run(out_dir, err, first_t, cause):
 
 # method, settings, stated limit (from the method's exports), text of the likely cause
 def _sph(scene):
-    st = resolve("sph", [("t", {"spacing": DX, "h": 1.3 * DX, "guard_interval": GUARD})])
+    st = resolve("sph", [("t", {"spacing": DX, "h": 1.3 * DX, "guard_interval": GUARD,
+                                "integrator": "leapfrog"})])
     return st, sph.stability_limit(scene, st), "likely causes: time step"
 
 

@@ -19,8 +19,8 @@ def test_a_registered_wall_treatment_runs_a_scene(monkeypatch):
         assert np.array_equal(a.x, b.x) and np.array_equal(a.p, b.p)
         assert np.array_equal(a.v, b.v)
     assert got.meta["terms"] == ref.meta["terms"]
-    # one evaluation per step plus the first; the lattice is attached once
-    assert fake_wall.CALLS == {"attach": 1, "before_rates": 31, "after_rates": 31}
+    # two split evaluations per (default verlet) step plus the first; attached once
+    assert fake_wall.CALLS == {"attach": 1, "before_rates": 61, "after_rates": 61}
     mass = got.diagnostics["mass"].to_numpy()
     assert np.all(mass == mass[0])
     # post-processing makes the same ghosts through the same hooks

@@ -66,15 +66,16 @@ def test_momentum_in_periodic_box(dim, bg, h):
 
 def test_artificial_viscosity_conserves_total_energy_and_dissipates_motion():
     """Monaghan viscosity turns kinetic into internal energy: the total stays (leapfrog error
-    only: measured 0.13 % of the initial kinetic energy over 2000 steps) while the motion
-    decays to ~2 % of its start (no viscosity: ~50 %, the energy moving between kinetic and
-    internal forms)."""
+    only: measured 0.13 % of the initial kinetic energy over 2000 steps; the bound is the
+    leapfrog's, pinned here: verlet's is 0.60 %) while the motion decays to ~2 % of its start
+    (no viscosity: ~50 %, the energy moving between kinetic and internal forms)."""
     profile = {"profile": "gaussian_velocity", "amplitude": [2.0], "center": [0.008],
                "width": 0.002}
     late = {}
     for alpha in (0.0, 1.0):
         r = solver.run(box_scene(1, "rigid", profile=profile, steps=2000),
-                       sph_settings(alpha=alpha, beta=2.0 * alpha, guard_interval=10))
+                       sph_settings(alpha=alpha, beta=2.0 * alpha, guard_interval=10,
+                                    integrator="leapfrog"))
         d = r.diagnostics
         ke = d.kinetic_energy.to_numpy()
         late[alpha] = ke[-50:].mean() / ke[0]     # the last quarter of the run

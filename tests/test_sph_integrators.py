@@ -1,8 +1,8 @@
 """The two SPH time integrators at the edge of the stated time-step limit (issue 5).
 
-verlet (the default) advances density and energy with the half-step velocity and then takes
-the momentum rates at the new state (velocity Verlet with density as the position): neutral
-for omega dt < 2; its momentum pass reads the kernel gradients its continuity pass stored.
+verlet (the default) advances density and energy with the half-step velocity at the half-step
+positions and then takes the momentum rates at the new state (velocity Verlet with density as
+the position): neutral for omega dt < 2.
 leapfrog predicts the end-of-step velocity and density from the old rates: for the acoustic
 exchange between them that amplifies every mode by about (omega dt)^4 / 4 per step at any dt.
 
@@ -116,8 +116,8 @@ def test_amplification_factor_of_each_integrator_against_the_stated_limit():
 
 def test_verlet_is_second_order_in_dt():
     """Self-convergence in dt on a fixed lattice (the standing mode at 50 particles, h/s = 2):
-    the difference between runs at dt and dt / 2 falls 4x per halving (measured ratios 3.97,
-    3.90 from 0.8 x the limit; max |p difference| 1.1e-3 Pa at 0.8 x, the leapfrog 1.0e-2)."""
+    the difference between runs at dt and dt / 2 falls 4x per halving (measured ratios 4.01,
+    3.97 from 0.8 x the limit; max |p difference| 1.1e-3 Pa at 0.8 x, the leapfrog 1.0e-2)."""
     sc = load_scene(SCENES / "standing-mode-1d.toml")
     s = sc.length[0] / 50
     base = resolve("sph", [("t", {"spacing": s, "h": 2 * s, "background_pressure": True})])
@@ -128,3 +128,30 @@ def test_verlet_is_second_order_in_dt():
         p.append(snap.p)
     d = [np.abs(p[k] - p[k + 1]).max() for k in range(3)]
     assert all(3.7 < d[k] / d[k + 1] < 4.3 for k in range(2)), d
+
+
+def test_split_passes_give_the_full_rates():
+    """The verlet step's two split passes (part 1 continuity and energy, part 2 momentum) give
+    the rates of the one full pass at the same state (2-D cubic spline with background
+    subtraction, the variant the pulse runs above compile)."""
+    from sphbench.methods.sph.kernels import Smoothing
+    from sphbench.methods.sph.pairs.pair_list import PairList
+    from sphbench.methods.sph.pairs.pair_loop import PairLoop
+    from sphbench.methods.sph.kernels import KERNELS
+    rng = np.random.default_rng(3)
+    n = 200
+    x = rng.random((n, 2)) * 0.05
+    v = rng.normal(size=(n, 2))
+    rho = 1.0 + 0.01 * rng.random(n)
+    p = 101320.0 * (1.0 + 0.01 * rng.random(n))
+    m = np.full(n, 2.5e-5)
+    loop = PairLoop(2, KERNELS["cubic_spline"], False, True, False)
+    pl = PairList(loop, Smoothing.of("cubic_spline", 2, 0.005), 0.05, parallel=False).build(x, n)
+    kw = dict(p0=101320.0, gamma=1.4, alpha=0.0, beta=0.0, eta2=0.01)
+    full = pl.rates(x, v, rho, p, m, part=0, **kw)
+    one = pl.rates(x, v, rho, p, m, part=1, **kw)
+    two = pl.rates(x, v, rho, p, m, part=2, **kw)
+    np.testing.assert_allclose(one[0], full[0], rtol=1e-14, atol=0)      # drho
+    np.testing.assert_allclose(one[2], full[2], rtol=1e-14, atol=0)      # du
+    np.testing.assert_allclose(two[1], full[1], rtol=1e-14, atol=1e-14 * np.abs(full[1]).max())
+    assert np.all(one[1] == 0) and np.all(two[0] == 0) and full[3] == one[3] == two[3] > 0

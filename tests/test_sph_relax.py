@@ -1,7 +1,8 @@
 """Relaxing disordered particles before a run (sph.relax_steps, methods/sph/relax.py).
 
-Measured on the 2-D pulse at 47 x 47 (background subtraction, as tests/test_sph_disorder.py),
-at 0.053 ms, default A = 0.25, 20 iterations:
+Measured on the 2-D pulse at 47 x 47 (background subtraction, as tests/test_sph_disorder.py;
+the leapfrog, pinned, as the stability study's disorder rows), at 0.053 ms, default A = 0.25,
+20 iterations:
                  kernel-sum RMS    relative L2 error   particle noise   off the ordered run
   ordered        0                 0.194               0.035            0
   10 %           0.026 -> 9.9e-4   0.219 -> 0.193      0.056 -> 0.035   0.096 -> 0.0021
@@ -41,7 +42,7 @@ def _pulse():
 def _settings(d, steps=0, **kw):
     return sph_settings(spacing=3.75e-3, h=5e-3, dt=1e-6, boundary="fixed_layers",
                         mass=1.408e-5, background_pressure=True, disorder=d,
-                        relax_steps=steps, **kw)
+                        relax_steps=steps, integrator="leapfrog", **kw)
 
 
 def _build(scene, st):

@@ -87,9 +87,10 @@ def test_long_pulse_with_full_pressure_is_stopped_by_the_guard():
 def test_blow_up_between_guard_checks_is_diagnosed(monkeypatch):
     """A position that goes non-finite between two guard checks (here made so at step 50, the
     guard every 1000) is noticed by the next evaluation's neighbour-list test: the run stops
-    with the guard's diagnosis and the step, not with an error from the cell sort."""
+    with the guard's diagnosis and the step, not with an error from the cell sort (the
+    leapfrog, pinned: one drift per step; verlet's two half drifts stop it at step 25)."""
     scene, st = _long_pulse(2e-4, background_pressure=True)
-    st = {**st, "guard_interval": 1000}
+    st = {**st, "guard_interval": 1000, "integrator": "leapfrog"}
     calls = {"n": 0}
     drift = solver.drift
 

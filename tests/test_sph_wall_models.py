@@ -210,9 +210,9 @@ def test_adami_gas_at_rest_stays_at_rest(dim, bg):
 
 # ------------------------------------------------------------------ 1-D piston
 
-def _piston(boundary, bg):
+def _piston(boundary, bg, **kw):
     scene = load_scene(PISTON)
-    st = sph_settings(h=1.3e-3, dt=5e-7, boundary=boundary, background_pressure=bg)
+    st = sph_settings(h=1.3e-3, dt=5e-7, boundary=boundary, background_pressure=bg, **kw)
     return scene, st, solver.run(scene, st)
 
 
@@ -264,17 +264,21 @@ def test_adami_piston_momentum_and_energy(bg):
 
 def test_repulsive_with_full_pressure_is_stopped_by_the_guard():
     """The paper's verdict, in 1-D: without background subtraction the wall layer feels p0
-    from one side only, and the repulsive force's answer is a transient of order p0."""
+    from one side only, and the repulsive force's answer is a transient of order p0 (the
+    leapfrog, pinned: its kinetic energy passes the guard's bound first; verlet's run is
+    stopped at step 100 by a non-positive density instead)."""
     with pytest.raises(UnstableRunError, match="kinetic energy"):
-        _piston("repulsive", False)
+        _piston("repulsive", False, integrator="leapfrog")
 
 
 def test_acoustic_energy_balance_in_a_closed_box():
     """2-D box, 50 Pa pulse, 1000 steps, background subtracted. Bounds: measured 0.093
-    (adami) and 0.45 (repulsive), with 50 % and 20 % margin; mirror 0.045 for comparison."""
+    (adami) and 0.45 (repulsive), with 50 % and 20 % margin; mirror 0.045 for comparison; all
+    with the leapfrog, pinned (verlet: repulsive 0.145)."""
     for boundary, lo, hi in (("adami", 0.0, 0.14), ("repulsive", 0.3, 0.55)):
         sc = box_scene(2, "rigid", length=0.02, steps=1000, dt=5e-7, snapshots=[0.0, 5e-4])
-        r = solver.run(sc, sph_settings(boundary=boundary, background_pressure=True))
+        r = solver.run(sc, sph_settings(boundary=boundary, background_pressure=True,
+                                        integrator="leapfrog"))
         med = sc.medium
         vals = []
         for s in r.snapshots:

@@ -15,7 +15,7 @@ rigid box conserves the acoustic energy; the pulse only splits, reflects and rec
   a run going unstable grows by orders of magnitude instead.
 - sph (background subtraction, see _sph_base): E + p0 sum(m / rho), with E = sum m (u + v^2/2),
   the conserved quantity with background subtraction, stays within SPH_ENERGY_TOL relative
-  (the default integrator's (verlet) error at this dt: measured 1.7e-11 (1-D), 7.6e-12 (2-D);
+  (the default integrator's (verlet) error at this dt: measured 1.6e-11 (1-D), 7.5e-12 (2-D);
   the leapfrog's 1.1e-10, 5.4e-11). It is dominated
   by the internal energy of the background, so in addition the kinetic energy, 0 at the
   start, must stay below KE_FACTOR x the initial acoustic energy sum V p^2 / (2 rho0 c^2)

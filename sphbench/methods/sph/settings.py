@@ -16,8 +16,8 @@ SETTINGS = (
     Option("dt", "number", None, "time step [s]; default: half the stability limit",
            positive=True, optional=True),
     Option("integrator", "string", "verlet", "time integration: verlet (density and energy "
-           "advanced with the half-step velocity, then the momentum rates at the new density: "
-           "two split passes per step, the second reusing the first's kernel gradients; every "
+           "advanced with the half-step velocity at the half-step positions, then the momentum "
+           "rates at the new state: two split passes per step; every "
            "acoustic mode neutral for omega dt < 2; at the stated limit omega_max dt = 0.34 "
            "to 0.62) "
            "or leapfrog (kick-drift-kick, one evaluation per step, the rates at the end "

@@ -1,10 +1,9 @@
 """SPH method: `check(scene, settings)` before any work, `run(scene, settings, out_dir)`.
 
 Time integration, `sph.integrator`: `_verlet_step` (the default: density and energy advanced
-with the half-step velocity, then the momentum rates, whose pass reuses the first pass's
-kernel gradients) or `_leapfrog_step` (kick-drift-kick, one evaluation per step, the rates at
-the end predicted from the old ones). Their updates, amplification factors and cost:
-docs/sph-integrators.md.
+with the half-step velocity at the half-step positions, then the momentum rates at the end)
+or `_leapfrog_step` (kick-drift-kick, one evaluation per step, the rates at the end predicted
+from the old ones). Their updates, amplification factors and cost: docs/sph-integrators.md.
 """
 from __future__ import annotations
 
@@ -349,20 +348,25 @@ def _leapfrog_step(sysm, x, v, rho, u, rates, dt, t, movable, buf):
 
 def _verlet_step(sysm, x, v, rho, u, rates, dt, t, movable, buf):
     """Velocity Verlet from t - dt to t, in place, with density and energy as the positions of
-    the acoustic oscillation: kick v only, drift, rho and u updated with the half-step
-    velocity (continuity and energy pass), the momentum pass at the new state (same positions:
-    it reads the kernel gradients the first pass stored), kick v. Returns the rates, or None
-    where the positions went non-finite."""
+    the acoustic oscillation: kick v only; drift half; rho and u advanced a whole step with the
+    rates of the half-step velocity at the half-step positions (continuity and energy pass);
+    drift half; the momentum pass at the new state; kick v. Returns the rates, or None where
+    the positions went non-finite. Centred positions in the first pass keep the energy
+    exchange consistent with the two kicks (docs/sph-integrators.md: with the end positions
+    instead, E drifts in proportion to dt with the full pressure)."""
     drho, acc, du = rates
     half = 0.5 * dt
     kick(v, rho, u, acc, buf.zero_n, buf.zero_n, half)
-    drift(x, v, dt, movable)
+    drift(x, v, half, movable)
     sysm.wrap_periodic(x)
-    sysm.impose_walls(x, v, t)
+    sysm.impose_walls(x, v, t - half)
     try:
         predict(v, rho, u, buf.zero_acc, drho, du, half, buf.vp, buf.rhop, buf.up)
-        drho, _, du = sysm.evaluate(x, v, buf.rhop, buf.up, t, part=1)
+        drho, _, du = sysm.evaluate(x, v, buf.rhop, buf.up, t - half, part=1)
         kick(v, rho, u, buf.zero_acc, drho, du, dt)
+        drift(x, v, half, movable)
+        sysm.wrap_periodic(x)
+        sysm.impose_walls(x, v, t)
         _, acc, _ = sysm.evaluate(x, v, rho, u, t, part=2)
     except _NotFinite:
         return None

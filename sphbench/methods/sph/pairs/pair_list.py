@@ -102,8 +102,6 @@ class PairList:
         self.use = None           # where L is computed (active, not fixed): set on first use
         self.out = np.empty((total, dim + 2))
         self.npairs = np.empty(total, dtype=np.int64)
-        self.grads = np.empty((0, 1))    # per listed pair, for the split passes (part 1 -> 2)
-        self._split_x = None
         return self
 
     @property
@@ -118,9 +116,6 @@ class PairList:
         (per source) marks particles whose correction matrix is the identity. part 1: only
         drho and du (acc is zero), part 2: only acc (drho and du are zero)."""
         dim, var, k = self.dim, self.var, self.loop
-        if part == 2 and not (self._split_x is not None and np.array_equal(x, self._split_x)):
-            # the momentum pass reads the gradients the continuity pass stored
-            raise RuntimeError("part 2 of the rates must follow part 1 at the same positions")
         z = np.zeros((dim, 2))
         wpos = z if wpos is None else wpos
         wvel = z if wvel is None else wvel
@@ -141,13 +136,9 @@ class PairList:
             invert_moments(self.mom, self.use, self.L)
             _ghost_corrections(self.L, self.rec, self.cols[5], self.src, self.code, self.inv,
                                self.n_active, self.active)
-        if part == 1 and self.grads.shape[0] != self.entries:
-            self.grads = np.empty((self.entries, 1))
         sums = (var.rates, var.continuity, var.momentum)[part]
         sums(self.xs, self.rec, self.active, self.start, self.nbr, self.cell_start,
-               self.slabs, self.visit, h, kappa, sig, alpha, beta, eta2, self.out, self.npairs,
-               self.grads)
-        self._split_x = x.copy() if part == 1 else None
+               self.slabs, self.visit, h, kappa, sig, alpha, beta, eta2, self.out, self.npairs)
         drho, acc, du = scatter(self.order, self.n_active, self.out)
         return drho, acc, du, int(self.npairs.sum())
 

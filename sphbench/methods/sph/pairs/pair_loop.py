@@ -145,8 +145,8 @@ class PairLoopVariant:
     par: bool
     rates: object        # the right-hand side over a pair list
     moments: object      # M_i of the gradient correction (None without it)
-    continuity: object = None   # drho and du only, storing each pair's kernel gradient
-    momentum: object = None     # acc only, from the gradients the continuity pass stored
+    continuity: object = None   # drho and du only (the split passes of the Verlet step)
+    momentum: object = None     # acc only
     family: object = None   # the PairLoop it belongs to
 
 
@@ -323,17 +323,10 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
     """Compile (or load from numba's cache) one right-hand-side variant. Every argument is
     frozen into the compiled code, so a switched-off term leaves no trace in it. part: 0 all
     rates, 1 continuity and energy only, 2 momentum only (numba compiles a variant on its first
-    call, so the split ones cost nothing unless the Verlet integrator asks for them).
-
-    The split passes of one Verlet step see the same positions, so part 1 stores each listed
-    pair's kernel gradient g_ij in grads[q] and part 2 reads it back instead of evaluating the
-    kernel again (the support test is redone): the same numbers, bit for bit. The correction
-    matrices are remade in part 2 (their volumes m / rho take the new densities). Part 0
-    ignores grads."""
+    call, so the split ones cost nothing unless the Verlet integrator asks for them)."""
     DIM, KID, AV, BG, CG, PAR = int(dim), int(kid), bool(av), bool(bg), bool(cg), bool(par)
     PART = int(part)
     CONT, MOM = PART != 2, PART != 1
-    STORE, LOAD = PART == 1, PART == 2
     PM, PE, M, CS, RH, LC, _ = record_columns(DIM, AV, BG, CG)
     DR, DU, A = 0, 1, 2         # output columns: drho, du, acc[0:DIM]
     # symmetric L entries: (00), (00 01 11), (00 01 02 11 12 22)
@@ -344,7 +337,7 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
     # contract: fused multiply-adds only (rounding differs by an ulp, no reassociation)
     @nb.njit(parallel=PAR, cache=True, fastmath={"contract"})
     def rates(xs, rec, active, start, nbr, cell_start, slabs, visit, h, support, sig, alpha, beta,
-              eta2, out, npairs, grads):
+              eta2, out, npairs):
         """Rates of the particles in cell order (xs positions, rec the packed record of
         record_columns, active: rates wanted) over the pair list (start, nbr) into
         out[:, (drho, du, acc...)]; npairs sums to the directed neighbour pairs within the
@@ -398,12 +391,7 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0):
                         d0, d1, d2, r2 = separation(xs, j, xi0, xi1, xi2, DIM)
                         if r2 >= r2max:      # in the list's skin, not in the support
                             continue
-                        if LOAD:
-                            g = grads[q, 0]
-                        else:
-                            g = kernel_gradient(KID, DIM, gfac, inv_h, np.sqrt(r2))
-                        if STORE:
-                            grads[q, 0] = g
+                        g = kernel_gradient(KID, DIM, gfac, inv_h, np.sqrt(r2))
                         dv0 = vi0 - rec[j, 0]
                         dv1 = (vi1 - rec[j, 1]) if DIM >= 2 else 0.0
                         dv2 = (vi2 - rec[j, 2]) if DIM >= 3 else 0.0
