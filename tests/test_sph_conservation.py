@@ -4,16 +4,17 @@ Tolerances (stated, checked):
 - mass: the particle masses never change, so the total is exact (to round-off);
 - momentum in a periodic box (no wall acts): the pair forces are antisymmetric, so the total
   stays at round-off, |P| <= 1e-10 * sum(m |v|);
-- total energy sum m (u + v^2/2) in a closed box: the leapfrog's error, relative to the largest
-  kinetic energy of the run, below 2 % in 1-D (h/s = 1.3) and 5 % in 2-D (h/s = 1.2; measured
-  1.3 % and 3.5 %) at dt = 5e-7 s, and falling at least 3.5x when dt halves (second order or
-  better; measured ~8x). The largest kinetic energy is the scale because the total is ~1e9
+- total energy sum m (u + v^2/2) in a closed box: the integrator's error, relative to the
+  largest kinetic energy of the run, below 2 % in 1-D (h/s = 1.3) and 5 % in 2-D (h/s = 1.2;
+  measured with the leapfrog 1.3 % and 3.5 %, with the default verlet 0.53 % and 1.2 %) at
+  dt = 5e-7 s, and falling at least 3.5x when dt halves (second order or better; measured
+  ~8x with either). The largest kinetic energy is the scale because the total is ~1e9
   times larger (internal energy); a run whose kinetic energy grows (lattice instability) is
   stopped by the guard instead;
 - with background-pressure subtraction the momentum equation drops the p0 terms that the
   energy equation keeps, so the conserved quantity is E + p0 * sum(m / rho) (the work against the
   background): checked the same way, below 5 % (1-D) and 10 % (2-D) at dt = 5e-7 s (measured 3.2 %
-  and 6.1 %), falling ~8x per halving of dt.
+  and 6.1 % with the leapfrog, 0.52 % and 0.99 % with verlet), falling ~8x per halving of dt.
 """
 import numpy as np
 import pytest

@@ -60,9 +60,13 @@ def step_costs(case, reps=20, steps=10):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("cases", nargs="*", default=list(CASES), choices=list(CASES))
+    ap.add_argument("cases", nargs="*", help=f"of {', '.join(CASES)} (default: all)")
     ap.add_argument("--reps", type=int, default=20)
     args = ap.parse_args(argv)
+    bad = [c for c in args.cases if c not in CASES]
+    if bad:
+        ap.error(f"unknown case {bad[0]!r}: one of {', '.join(CASES)}")
+    args.cases = args.cases or list(CASES)
     print("| case | particles | integrator | ms/step min | median | / leapfrog (min, median) |")
     print("|---|---:|---|---:|---:|---:|")
     for case in args.cases:
