@@ -4,16 +4,17 @@ Tolerances (stated, checked):
 - mass: the particle masses never change, so the total is exact (to round-off);
 - momentum in a periodic box (no wall acts): the pair forces are antisymmetric, so the total
   stays at round-off, |P| <= 1e-10 * sum(m |v|);
-- total energy sum m (u + v^2/2) in a closed box: the leapfrog's error, relative to the largest
-  kinetic energy of the run, below 2 % in 1-D (h/s = 1.3) and 5 % in 2-D (h/s = 1.2; measured
-  1.3 % and 3.5 %) at dt = 5e-7 s, and falling at least 3.5x when dt halves (second order or
-  better; measured ~8x). The largest kinetic energy is the scale because the total is ~1e9
+- total energy sum m (u + v^2/2) in a closed box: the integrator's error, relative to the
+  largest kinetic energy of the run, below 2 % in 1-D (h/s = 1.3) and 5 % in 2-D (h/s = 1.2;
+  measured with the leapfrog 1.3 % and 3.5 %, with the default verlet 0.53 % and 1.2 %) at
+  dt = 5e-7 s, and falling at least 3.5x when dt halves (second order or better; measured
+  ~8x with either). The largest kinetic energy is the scale because the total is ~1e9
   times larger (internal energy); a run whose kinetic energy grows (lattice instability) is
   stopped by the guard instead;
 - with background-pressure subtraction the momentum equation drops the p0 terms that the
   energy equation keeps, so the conserved quantity is E + p0 * sum(m / rho) (the work against the
   background): checked the same way, below 5 % (1-D) and 10 % (2-D) at dt = 5e-7 s (measured 3.2 %
-  and 6.1 %), falling ~8x per halving of dt.
+  and 6.1 % with the leapfrog, 0.52 % and 0.99 % with verlet), falling ~8x per halving of dt.
 """
 import numpy as np
 import pytest
@@ -66,15 +67,16 @@ def test_momentum_in_periodic_box(dim, bg, h):
 
 def test_artificial_viscosity_conserves_total_energy_and_dissipates_motion():
     """Monaghan viscosity turns kinetic into internal energy: the total stays (leapfrog error
-    only: measured 0.13 % of the initial kinetic energy over 2000 steps) while the motion
-    decays to ~2 % of its start (no viscosity: ~50 %, the energy moving between kinetic and
-    internal forms)."""
+    only: measured 0.13 % of the initial kinetic energy over 2000 steps; the bound is the
+    leapfrog's, pinned here: verlet's is 0.60 %) while the motion decays to ~2 % of its start
+    (no viscosity: ~50 %, the energy moving between kinetic and internal forms)."""
     profile = {"profile": "gaussian_velocity", "amplitude": [2.0], "center": [0.008],
                "width": 0.002}
     late = {}
     for alpha in (0.0, 1.0):
         r = solver.run(box_scene(1, "rigid", profile=profile, steps=2000),
-                       sph_settings(alpha=alpha, beta=2.0 * alpha, guard_interval=10))
+                       sph_settings(alpha=alpha, beta=2.0 * alpha, guard_interval=10,
+                                    integrator="leapfrog"))
         d = r.diagnostics
         ke = d.kinetic_energy.to_numpy()
         late[alpha] = ke[-50:].mean() / ke[0]     # the last quarter of the run
