@@ -237,7 +237,7 @@ def test_air_liquid_rest_spectrum_interface_mode():
     for form in ("standard", "multiphase"):
         st = sph_settings(formulation=form)
         out[form] = o = rest_spectrum(sc, st, dt=0.25 * sph.stability_limit(sc, st))
-        o["dt_ratio"] = o["dt_leapfrog"] / (0.5 * sph.stability_limit(sc, st))
+        o["dt_ratio"] = o["dt_stable"] / (0.5 * sph.stability_limit(sc, st))
         assert o["growth"] * s / cl < 1e-12                                   # 2e-16, 5e-16
     mp, std = out["multiphase"], out["standard"]
     assert 10 < mp["omega_max"] * s / cl < 15                                # 12.5
