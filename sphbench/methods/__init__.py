@@ -13,6 +13,7 @@ _MODULES = {
     "exact": "sphbench.methods.exact",
     "kwave": "sphbench.methods.kwave",
     "pypde": "sphbench.methods.pypde",
+    "fdtd-staggered": "sphbench.methods.fdtd_staggered",
 }
 
 

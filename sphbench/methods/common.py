@@ -1,6 +1,8 @@
-"""Plumbing the methods share, written once: the whole-cell check of a spacing, the wave-speed
-override, the step plan that lands on every recorded time, the progress bar, line samples for
-snapshots, and the end of a run a guard stopped (its partial result written, then the error)."""
+"""Plumbing the methods share, written once: the whole-cell check of a spacing, the wall kinds
+of a box and the wall velocities of its pistons, initial fields, media averaged over cells, the
+wave-speed override, the step plan that lands on every recorded time, the progress bar, line
+samples for snapshots, and the end of a run a guard stopped (its partial result written, then
+the error)."""
 from __future__ import annotations
 
 import math
@@ -35,6 +37,96 @@ def whole_cells(lengths, spacing, key, source, *, min_cells=2, rel_tol=1e-9, uni
                               f"{min_cells} or more {unit}")
         cells.append(int(n))
     return cells
+
+
+# =========================================================================== walls
+
+REFLECT, PERIODIC = 0, 1      # per-axis wall kinds of a box: rigid or piston walls / periodic
+
+
+def wall_kinds(walls, dim, source):
+    """walls: {'x_lower': 'rigid', ...} -> per-axis REFLECT / PERIODIC."""
+    kinds = []
+    for a in range(dim):
+        lo, hi = walls[f"{AXES[a]}_lower"], walls[f"{AXES[a]}_upper"]
+        for side, w in ((f"{AXES[a]}_lower", lo), (f"{AXES[a]}_upper", hi)):
+            if w not in ("rigid", "piston", "periodic"):
+                raise ConfigError(source, f"walls.{side}", w, "allowed: periodic, piston, rigid")
+        if (lo == "periodic") != (hi == "periodic"):
+            raise ConfigError(source, f"walls.{AXES[a]}_upper", hi,
+                              f"{AXES[a]}_lower is {lo!r}: periodic walls come in pairs; a "
+                              "piston cannot drive a periodic axis")
+        kinds.append(PERIODIC if lo == "periodic" else REFLECT)
+    return tuple(kinds)
+
+
+class WallVelocities:
+    """Normal velocities of the walls (along +axis) and the pistons' work bound. A piston is
+    linearised at its rest position: its face stays where it is and carries its velocity."""
+
+    def __init__(self, walls, fns, lower, upper, source):
+        dim = len(lower)
+        self.sides = []                          # (column in the 6-wide table, side, fn)
+        for a in range(dim):
+            for s, end in enumerate(("lower", "upper")):
+                side = f"{AXES[a]}_{end}"
+                if walls[side] == "piston":
+                    if side not in fns:
+                        raise ConfigError(source, f"walls.{side}", "piston",
+                                          "a piston wall needs a velocity history")
+                    self.sides.append((2 * a + s, side, fns[side]))
+        self.lengths = np.array([upper[c // 2] - lower[c // 2] for c, _, _ in self.sides])
+        self.areas = np.array([np.prod([upper[b] - lower[b] for b in range(dim) if b != c // 2])
+                               for c, _, _ in self.sides])
+        self.vmax = np.zeros(len(self.sides))
+
+    def table(self, times):
+        """(T, 6) wall velocities at the given times; tracks the largest piston speed."""
+        table = np.zeros((len(times), 6))
+        for i, (col, side, fn) in enumerate(self.sides):
+            try:
+                speed = np.broadcast_to(np.asarray(fn(times), float), times.shape)
+            except (TypeError, ValueError):          # a scalar-only history
+                speed = np.array([float(fn(t)) for t in times])
+            table[:, col] = speed if side.endswith("lower") else -speed
+            self.vmax[i] = max(self.vmax[i], float(np.abs(speed).max()))
+        return table
+
+    def work_bound(self, t, z, c):
+        """A-priori bound on the pistons' work up to t (linear theory: each reflection adds
+        Z V to the face pressure): sum Z Vmax^2 A (t + c t^2 / (2 L))."""
+        return float(np.sum(z * self.vmax ** 2 * self.areas
+                            * (t + c * t * t / (2.0 * self.lengths))))
+
+
+# =========================================================================== fields, media
+
+def initial_field(value, pts, shape):
+    """An initial field on points: None (zeros), an array, or a callable of the points."""
+    if value is None:
+        return np.zeros(shape)
+    arr = np.asarray(value(pts) if callable(value) else value, float)
+    return np.broadcast_to(arr, shape) if arr.size == 1 else arr.reshape(shape)
+
+
+MEDIA_SUBSAMPLES = 4     # samples per axis of each cell
+
+
+def cell_media(pts, dx, media):
+    """(rho0, K) per point, averaged over the cube [x - dx/2, x + dx/2]^d around each of pts
+    (N, dim) (MEDIA_SUBSAMPLES^d midpoint samples of media(points) -> (rho0, K)): rho0 as the
+    mean (the cell's mass: momentum), K as the harmonic mean (the cell's compliance)."""
+    pts = np.atleast_2d(np.asarray(pts, float))
+    dim = pts.shape[1]
+    m = MEDIA_SUBSAMPLES
+    frac = (np.arange(m) + 0.5) / m - 0.5
+    rho, compliance = np.zeros(len(pts)), np.zeros(len(pts))
+    for off in np.stack(np.meshgrid(*[frac] * dim, indexing="ij"), -1).reshape(-1, dim):
+        r, k = media(pts + off * dx)
+        rho += np.asarray(r, float)
+        compliance += 1.0 / np.asarray(k, float)
+    count = m ** dim
+    return rho / count, count / compliance
 
 
 # =========================================================================== wave speed

@@ -21,8 +21,9 @@ from numba.extending import overload
 from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
-from .common import (AXES, UnstableSolveError, line_samples, plan_steps, progress_bar,
-                     raise_unstable, sound_speed, whole_cells)
+from .common import (AXES, PERIODIC, UnstableSolveError, WallVelocities, cell_media,
+                     initial_field, line_samples, plan_steps, progress_bar, raise_unstable,
+                     sound_speed, wall_kinds, whole_cells)
 
 # how a scene is discretised with this method: `sphbench settings --method fdtd`
 SETTINGS = (
@@ -39,7 +40,6 @@ SETTINGS = (
 CFL = {1: 1.0, 2: 0.5, 3: 0.4156}      # max c dt / dx of the alternating MacCormack scheme
 DEFAULT_CFL_FRACTION = 0.5             # default dt: half the stability limit
 GROWTH_LIMIT = 1e3                     # guard: energy above 1e3 x max(initial, injected)
-REFLECT, PERIODIC = 0, 1
 
 
 # =========================================================================== numba kernels
@@ -396,25 +396,9 @@ def cfl_limit(dim, dx, c):
     return CFL[dim] * dx / c
 
 
-def _wall_kinds(walls, dim, source):
-    """walls: {'x_lower': 'rigid', ...} -> per-axis REFLECT / PERIODIC."""
-    kinds = []
-    for a in range(dim):
-        lo, hi = walls[f"{AXES[a]}_lower"], walls[f"{AXES[a]}_upper"]
-        for side, w in ((f"{AXES[a]}_lower", lo), (f"{AXES[a]}_upper", hi)):
-            if w not in ("rigid", "piston", "periodic"):
-                raise ConfigError(source, f"walls.{side}", w, "allowed: periodic, piston, rigid")
-        if (lo == "periodic") != (hi == "periodic"):
-            raise ConfigError(source, f"walls.{AXES[a]}_upper", hi,
-                              f"{AXES[a]}_lower is {lo!r}: periodic walls come in pairs; a "
-                              "piston cannot drive a periodic axis")
-        kinds.append(PERIODIC if lo == "periodic" else REFLECT)
-    return tuple(kinds)
-
-
 def make_grid(lower, upper, dx, walls, source="<solve>"):
     dim = len(lower)
-    kinds = _wall_kinds(walls, dim, source)
+    kinds = wall_kinds(walls, dim, source)
     cells = whole_cells([upper[a] - lower[a] for a in range(dim)], dx, "fdtd.dx", source)
     n = [m if kinds[a] == PERIODIC else m + 1 for a, m in enumerate(cells)]
     return Grid(tuple(float(v) for v in lower), float(dx), tuple(n),
@@ -491,70 +475,12 @@ class Solution:
         return pd.DataFrame(cols)
 
 
-def _initial(value, pts, shape):
-    if value is None:
-        return np.zeros(shape)
-    arr = np.asarray(value(pts) if callable(value) else value, float)
-    return np.broadcast_to(arr, shape) if arr.size == 1 else arr.reshape(shape)
-
-
-class _Walls:
-    """Normal velocities of the walls (along +axis) and the pistons' work bound."""
-
-    def __init__(self, walls, fns, lower, upper, source):
-        dim = len(lower)
-        self.sides = []                          # (column in the 6-wide table, side, fn)
-        for a in range(dim):
-            for s, end in enumerate(("lower", "upper")):
-                side = f"{AXES[a]}_{end}"
-                if walls[side] == "piston":
-                    if side not in fns:
-                        raise ConfigError(source, f"walls.{side}", "piston",
-                                          "a piston wall needs a velocity history")
-                    self.sides.append((2 * a + s, side, fns[side]))
-        self.lengths = np.array([upper[c // 2] - lower[c // 2] for c, _, _ in self.sides])
-        self.areas = np.array([np.prod([upper[b] - lower[b] for b in range(dim) if b != c // 2])
-                               for c, _, _ in self.sides])
-        self.vmax = np.zeros(len(self.sides))
-
-    def table(self, times):
-        """(T, 6) wall velocities at the given times; tracks the largest piston speed."""
-        table = np.zeros((len(times), 6))
-        for i, (col, side, fn) in enumerate(self.sides):
-            try:
-                speed = np.broadcast_to(np.asarray(fn(times), float), times.shape)
-            except (TypeError, ValueError):          # a scalar-only history
-                speed = np.array([float(fn(t)) for t in times])
-            table[:, col] = speed if side.endswith("lower") else -speed
-            self.vmax[i] = max(self.vmax[i], float(np.abs(speed).max()))
-        return table
-
-    def work_bound(self, t, z, c):
-        """A-priori bound on the pistons' work up to t (linear theory: each reflection adds
-        Z V to the face pressure): sum Z Vmax^2 A (t + c t^2 / (2 L))."""
-        return float(np.sum(z * self.vmax ** 2 * self.areas
-                            * (t + c * t * t / (2.0 * self.lengths))))
-
-
-MEDIA_SUBSAMPLES = 4     # samples per axis of each node's dual cell
-
-
 def node_media(grid, media):
     """Node-wise (rho0, K) in 'ij' order, averaged over each node's dual cell [x - dx/2,
-    x + dx/2]^d (MEDIA_SUBSAMPLES^d midpoint samples of media(points) -> (rho0, K)): rho0 as
-    the mean (the cell's mass: momentum), K as the harmonic mean (the cell's compliance). A node
-    on an interface thus gets rho0 = (rho1 + rho2) / 2, which makes the central difference of
-    the one-sided pressure gradients consistent there ((p_x^- + p_x^+) / 2 = -rho0 v_t)."""
-    pts = grid.points()
-    m = MEDIA_SUBSAMPLES
-    frac = (np.arange(m) + 0.5) / m - 0.5
-    rho, compliance = np.zeros(len(pts)), np.zeros(len(pts))
-    for off in np.stack(np.meshgrid(*[frac] * grid.dim, indexing="ij"), -1).reshape(-1, grid.dim):
-        r, k = media(pts + off * grid.dx)
-        rho += np.asarray(r, float)
-        compliance += 1.0 / np.asarray(k, float)
-    count = m ** grid.dim
-    return rho / count, count / compliance
+    x + dx/2]^d (`common.cell_media`). A node on an interface thus gets rho0 = (rho1 + rho2) /
+    2, which makes the central difference of the one-sided pressure gradients consistent there
+    ((p_x^- + p_x^+) / 2 = -rho0 v_t)."""
+    return cell_media(grid.points(), grid.dx, media)
 
 
 def _np_fill_coefficient(arr, kinds, n, dim):
@@ -577,8 +503,8 @@ class _State:
         self.grid, self.dim, self.c, self.rho0 = grid, dim, c, rho0
         self.q = np.zeros(grid.storage_shape(1 + dim))
         pts = grid.points()
-        grid.from_nodes(_initial(p_init, pts, (grid.size,)), self.q[0])
-        v = _initial(v_init, pts, (grid.size, dim))
+        grid.from_nodes(initial_field(p_init, pts, (grid.size,)), self.q[0])
+        v = initial_field(v_init, pts, (grid.size, dim))
         for a in range(dim):
             grid.from_nodes(v[:, a], self.q[1 + a])
         self.qs = np.zeros_like(self.q)
@@ -661,7 +587,7 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
     """
     compile_s = warm_up()
     grid, kinds = make_grid(lower, upper, dx, walls, source)
-    wall = _Walls(walls, dict(piston_velocity_fns or {}), lower, upper, source)
+    wall = WallVelocities(walls, dict(piston_velocity_fns or {}), lower, upper, source)
     st = _State(grid, kinds, v_init, p_init, probes, c, rho0)
     z_bound = rho0 * c
     if media is not None:
