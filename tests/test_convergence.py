@@ -1,10 +1,11 @@
 """Convergence of every method on a smooth case with an exact solution (1-D standing mode,
 0.6 of a period; studies/convergence-1d.toml), four resolutions each.
 
-Measured orders between the finer pairs: FDTD 1.97, 1.99; py-pde 2.00, 2.00; k-Wave at
-machine precision (< 3e-15) throughout; SPH at h/s = 2 (integer: the lattice moments are exact)
-1.99, 1.97; SPH at a fixed h/s = 1.2 does not converge (6.4 % error at every resolution: the
-lattice's long-wave speed error, sphbench.methods.sph.theory.dispersion); SPH with h/s growing as the spacing
+Measured orders between the finer pairs: FDTD 1.97, 1.99; the staggered FDTD 2.00, 2.00;
+py-pde 2.00, 2.00; k-Wave at machine precision (< 3e-15) throughout; SPH at h/s = 2 (integer:
+the lattice moments are exact) 1.99, 1.97; SPH at a fixed h/s = 1.2 does not converge (6.4 %
+error at every resolution: the lattice's long-wave speed error,
+sphbench.methods.sph.theory.dispersion); SPH with h/s growing as the spacing
 shrinks converges (5.4 % -> 0.24 %).
 """
 from pathlib import Path
@@ -29,7 +30,7 @@ def _fam(od, name):
     return od[od.family == name].sort_values("resolution_m", ascending=False)
 
 
-@pytest.mark.parametrize("name", ["fdtd", "pypde", "sph-hs2"])
+@pytest.mark.parametrize("name", ["fdtd", "fdtd-staggered", "pypde", "sph-hs2"])
 def test_second_order_methods(od, name):
     g = _fam(od, name)
     assert len(g) == 4
