@@ -8,10 +8,11 @@ Scene: a rigid box of side 20 mm (air-like, c = 376.6 m/s) with a Gaussian press
 3.8 wall-to-wall crossings), in 1-D and 2-D. Bounds asserted (linear, lossless acoustics in a
 rigid box conserves the acoustic energy; the pulse only splits, reflects and recombines):
 
-- grid methods (fdtd, kwave, pypde): the energy never exceeds the initial energy times
-  (1 + 1e-9) -- MacCormack and RK4 only dissipate below their limits, k-Wave's k-space scheme
-  conserves it to rounding -- and ends above ENERGY_FLOOR x the initial one (measured at
-  0.9 x the limit: fdtd 0.986 (1-D) / 0.957 (2-D), pypde 0.988 / 0.996, kwave 1 - 1e-15);
+- grid methods (fdtd, kwave, pypde, fdtd-staggered): the energy never exceeds the initial
+  energy times (1 + 1e-9) -- MacCormack and RK4 only dissipate below their limits, k-Wave's
+  k-space scheme and the staggered leapfrog's discrete energy are conserved to rounding -- and
+  ends above ENERGY_FLOOR x the initial one (measured at 0.9 x the limit: fdtd 0.986 (1-D) /
+  0.957 (2-D), pypde 0.988 / 0.996, kwave 1 - 1e-15, fdtd-staggered 1 + 2e-16 / 3e-15);
   a run going unstable grows by orders of magnitude instead.
 - sph (background subtraction, see _sph_base): E + p0 sum(m / rho), with E = sum m (u + v^2/2),
   the conserved quantity with background subtraction, stays within SPH_ENERGY_TOL relative
@@ -36,7 +37,7 @@ import numpy as np
 import pytest
 
 from sphbench.errors import ConfigError
-from sphbench.methods import fdtd, kwave, pypde
+from sphbench.methods import fdtd, fdtd_staggered, kwave, pypde
 from sphbench.methods.sph import solver as sph
 from sph_helpers import box_scene
 from sphbench.settings import resolve
@@ -70,16 +71,20 @@ def _limit(method, scene, st):
         return fdtd.cfl_limit(scene.dim, st["dx"], c)
     if method == "kwave":
         return kwave.cfl_limit(scene.dim) * st["dx"] / c
+    if method == "fdtd-staggered":
+        return fdtd_staggered.cfl_limit(scene.dim, st["dx"], c)
     return pypde.stability_limit(scene.dim, st["dx"], c)
 
 
 def _settings(method, dim, **kw):
     base = {"sph": _sph_base(dim), "fdtd": {"dx": DX, "guard_interval": 10},
-            "kwave": {"dx": DX}, "pypde": {"dx": DX, "backend": "numpy", "guard_interval": 10}}
+            "kwave": {"dx": DX}, "pypde": {"dx": DX, "backend": "numpy", "guard_interval": 10},
+            "fdtd-staggered": {"dx": DX, "guard_interval": 10}}
     return resolve(method, [("test", {**base[method], **kw})])
 
 
-MODULES = {"sph": sph, "fdtd": fdtd, "kwave": kwave, "pypde": pypde}
+MODULES = {"sph": sph, "fdtd": fdtd, "kwave": kwave, "pypde": pypde,
+           "fdtd-staggered": fdtd_staggered}
 CASES = [(m, d) for m in MODULES for d in (1, 2)]
 
 
@@ -95,9 +100,11 @@ def test_exported_limits_match_readme():
     assert m and [float(g) for g in m.groups()] == [fdtd.CFL[d] for d in (1, 2, 3)]
     assert "c dt / dx <= sqrt(2 / d) for py-pde's RK4" in text
     assert "2 / (pi sqrt(d)) for k-Wave" in text
+    assert "c dt / dx <= 1 / sqrt(d) for the staggered FDTD" in text
     for d in (1, 2, 3):
         assert pypde.cfl_number(d) == pytest.approx(math.sqrt(2.0 / d), rel=1e-15)
         assert kwave.cfl_limit(d) == pytest.approx(2.0 / (math.pi * math.sqrt(d)), rel=1e-15)
+        assert fdtd_staggered.cfl_number(d) == pytest.approx(1.0 / math.sqrt(d), rel=1e-15)
     # the functions agree with the constants they are built on
     scene = pulse_box(1)
     st = _settings("sph", 1)
