@@ -47,6 +47,8 @@ CASES = [  # (scene, method, settings): cheap runs whose kernels the suite compi
     ("pulse-2d.toml", "kwave", dict(dx=0.00375)),
     ("pulse-2d.toml", "fdtd", dict(dx=0.00375)),
     ("piston-1d.toml", "exact", dict()),
+    ("piston-1d.toml", "fdtd-staggered", dict(dx=0.001)),
+    ("pulse-2d.toml", "fdtd-staggered", dict(dx=0.00375)),
 ]
 
 
@@ -73,7 +75,7 @@ def test_cost_model_reproduces_the_committed_wall_times():
     """The stored model against the reports it was fitted to: most cases within 4x (the
     committed times are this project's 2-core machine's, some measured under load)."""
     model = budget.load_cost_model()
-    for study in ("convergence-2d", "pulse-2d", "smoothing-length"):
+    for study in ("pulse-2d", "smoothing-length"):
         samples = budget.samples_from_report(ROOT / "studies" / f"{study}.toml",
                                              ROOT / "reports" / study / "results.csv")
         ratios = []

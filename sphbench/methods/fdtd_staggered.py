@@ -30,7 +30,8 @@ from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
 from .common import (AXES, PERIODIC, OffGridTimes, UnstableSolveError, WallVelocities,
                      cell_media, initial_field, line_samples, plan_steps, progress_bar,
-                     raise_unstable, sound_speed, wall_kinds, whole_cells)
+                     raise_unstable, sound_speed, wall_kinds, whole_cells, grid_estimate,
+                     steps_to)
 
 NAME = "fdtd-staggered"
 
@@ -682,3 +683,18 @@ def _fill_result(result, sol, c):
                    "steps": sol.steps, "dof": sol.grid.size, "cells": sol.grid.size,
                    "cell_updates_per_s": (sol.grid.size * sol.steps / sol.wall_time_s
                                           if sol.wall_time_s > 0 else None)}
+
+
+# =========================================================================== size
+
+def estimate(scene, settings):
+    """Cells (its unknowns), steps as `solve` plans them, memory: p, the face velocities, their
+    coefficients and energy weights per cell, the probe histories."""
+    grid, _ = make_grid(scene.lower, scene.upper, settings["dx"], scene.walls, scene.source)
+    dt = _time_step(scene, settings)
+    try:
+        steps, plan = steps_to(scene, dt, common="exact"), {"common": "exact"}
+    except OffGridTimes:
+        steps, plan = steps_to(scene, dt), {}
+    return grid_estimate(scene, grid.n, 3 * scene.dim + 8, dt, f"{NAME}.dx", settings["dx"],
+                         probe_rows=steps + 1, plan=plan)
