@@ -6,6 +6,7 @@ from __future__ import annotations
 import tracemalloc
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import fake_method as fake
@@ -72,19 +73,20 @@ def test_estimate_counts_what_the_run_has_and_covers_its_memory(scene_file, meth
 
 
 def test_cost_model_reproduces_the_committed_wall_times():
-    """The stored model against the reports it was fitted to: most cases within 4x (the
-    committed times are this project's 2-core machine's, some measured under load)."""
+    """The stored model against reports it was fitted to: most cases within 4x, the median
+    within 1.6x (the committed times are this project's 2-core machine's)."""
     model = budget.load_cost_model()
-    for study in ("pulse-2d", "smoothing-length"):
+    ratios = []
+    for study in ("convergence-2d", "convergence-3d", "pulse-2d", "smoothing-length"):
         samples = budget.samples_from_report(ROOT / "studies" / f"{study}.toml",
                                              ROOT / "reports" / study / "results.csv")
-        ratios = []
+        assert len(samples) >= 10, study
         for method, dim, wall, steps, work in samples:
             a, b = model.coefficients[(method, dim)]
-            predicted = (a + b * work) * (steps or 1)
-            ratios.append(wall / predicted)
-        good = sum(0.25 <= r <= 4.0 for r in ratios)
-        assert len(samples) >= 10 and good >= 0.8 * len(samples), (study, sorted(ratios))
+            ratios.append(wall / ((a + b * work) * (steps or 1)))
+    ratios = np.array(ratios)
+    assert np.mean(np.abs(np.log(ratios)) <= np.log(4.0)) >= 0.8
+    assert 1 / 1.6 <= np.median(ratios) <= 1.6
 
 
 def sphbench(*argv):
