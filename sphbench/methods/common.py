@@ -340,3 +340,42 @@ def grid_estimate(scene, counts, floats_per_point, dt, key, value, *, probe_rows
     steps = steps_to(scene, dt, **(plan or {})) if dt else 0
     return Estimate(points, steps, int(BASE_BYTES + size + history), key, value,
                     "grid points", int(history))
+
+
+# =========================================================================== grid sampling
+
+def multilinear_weights(pts, lower, dx, n, periodic, offset=0.0):
+    """Multilinear interpolation on a box grid of n[a] points along axis a at
+    lower + (i + offset) dx (offset 0: nodes, 0.5: cell centres): indices (P, 2^dim, dim) and
+    weights (P, 2^dim); clamped to the outermost points beyond them, wrapped on periodic axes."""
+    dim = len(n)
+    pts = np.atleast_2d(np.asarray(pts, float)).reshape(-1, dim)
+    lo_idx, frac = [], []
+    for a in range(dim):
+        s = (pts[:, a] - lower[a]) / dx - offset
+        if periodic[a]:
+            i0 = np.floor(s).astype(np.int64)
+            lo_idx.append(i0)
+            frac.append(s - i0)
+        else:
+            i0 = np.clip(np.floor(s), 0, max(n[a] - 2, 0)).astype(np.int64)
+            lo_idx.append(i0)
+            frac.append(np.clip(s - i0, 0.0, 1.0))
+    corners = 2 ** dim
+    idx = np.zeros((len(pts), corners, dim), np.int64)
+    w = np.ones((len(pts), corners))
+    for c in range(corners):
+        for a in range(dim):
+            bit = (c >> a) & 1
+            idx[:, c, a] = (lo_idx[a] + bit) % n[a]
+            w[:, c] *= frac[a] if bit else 1.0 - frac[a]
+    return idx, w
+
+
+def storage_indices(idx, ghost=0):
+    """Point indices (P, corners, dim) in 'ij' axes -> indices into a [z, y, x] storage array
+    whose points start `ghost` layers in."""
+    st = np.zeros(idx.shape[:2] + (3,), np.int64)
+    for a in range(idx.shape[2]):
+        st[..., 2 - a] = idx[..., a] + ghost
+    return st

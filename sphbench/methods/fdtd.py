@@ -22,8 +22,9 @@ from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
 from .common import (AXES, PERIODIC, UnstableSolveError, WallVelocities, cell_media,
-                     grid_estimate, initial_field, line_samples, plan_steps, progress_bar,
-                     raise_unstable, sound_speed, steps_to, wall_kinds, whole_cells)
+                     grid_estimate, initial_field, line_samples, multilinear_weights,
+                     plan_steps, progress_bar, raise_unstable, sound_speed, steps_to,
+                     storage_indices, wall_kinds, whole_cells)
 
 # how a scene is discretised with this method: `sphbench settings --method fdtd`
 SETTINGS = (
@@ -352,27 +353,7 @@ class Grid:
 
     def weights(self, pts):
         """Multilinear interpolation: node indices (P, 2^dim, dim) and weights (P, 2^dim)."""
-        pts = np.atleast_2d(np.asarray(pts, float))
-        lo_idx, frac = [], []
-        for a in range(self.dim):
-            s = (pts[:, a] - self.lower[a]) / self.dx
-            if self.periodic[a]:
-                i0 = np.floor(s).astype(np.int64)
-                lo_idx.append(i0)
-                frac.append(s - i0)
-            else:
-                i0 = np.clip(np.floor(s), 0, self.n[a] - 2).astype(np.int64)
-                lo_idx.append(i0)
-                frac.append(np.clip(s - i0, 0.0, 1.0))
-        corners = 2 ** self.dim
-        idx = np.zeros((len(pts), corners, self.dim), np.int64)
-        w = np.ones((len(pts), corners))
-        for c in range(corners):
-            for a in range(self.dim):
-                bit = (c >> a) & 1
-                idx[:, c, a] = (lo_idx[a] + bit) % self.n[a]
-                w[:, c] *= frac[a] if bit else 1.0 - frac[a]
-        return idx, w
+        return multilinear_weights(pts, self.lower, self.dx, self.n, self.periodic)
 
     def interpolate(self, values, pts):
         """Multilinear interpolation of node values (N,) in 'ij' order at points (P, dim)."""
@@ -383,10 +364,7 @@ class Grid:
     def storage_weights(self, pts):
         """As `weights`, with indices into a storage field (z, y, x; ghost offset)."""
         idx, w = self.weights(pts)
-        st = np.zeros(idx.shape[:2] + (3,), np.int64)
-        for a in range(self.dim):
-            st[..., 2 - a] = idx[..., a] + 1
-        return st, w
+        return storage_indices(idx, ghost=1), w
 
 
 # =========================================================================== validation

@@ -31,7 +31,7 @@ from ..settings import Option
 from .common import (AXES, PERIODIC, OffGridTimes, UnstableSolveError, WallVelocities,
                      cell_media, initial_field, line_samples, plan_steps, progress_bar,
                      raise_unstable, sound_speed, wall_kinds, whole_cells, grid_estimate,
-                     steps_to)
+                     multilinear_weights, steps_to, storage_indices)
 
 NAME = "fdtd-staggered"
 
@@ -324,27 +324,7 @@ class CellGrid:
     def weights(self, pts):
         """Multilinear interpolation between cell centres (clamped to the outermost centres
         beyond them, wrapped on periodic axes): indices (P, 2^dim, dim) and weights."""
-        pts = np.atleast_2d(np.asarray(pts, float)).reshape(-1, self.dim)
-        lo_idx, frac = [], []
-        for a in range(self.dim):
-            s = (pts[:, a] - self.lower[a]) / self.dx - 0.5
-            if self.periodic[a]:
-                i0 = np.floor(s).astype(np.int64)
-                lo_idx.append(i0)
-                frac.append(s - i0)
-            else:
-                i0 = np.clip(np.floor(s), 0, max(self.n[a] - 2, 0)).astype(np.int64)
-                lo_idx.append(i0)
-                frac.append(np.clip(s - i0, 0.0, 1.0))
-        corners = 2 ** self.dim
-        idx = np.zeros((len(pts), corners, self.dim), np.int64)
-        w = np.ones((len(pts), corners))
-        for c in range(corners):
-            for a in range(self.dim):
-                bit = (c >> a) & 1
-                idx[:, c, a] = (lo_idx[a] + bit) % self.n[a]
-                w[:, c] *= frac[a] if bit else 1.0 - frac[a]
-        return idx, w
+        return multilinear_weights(pts, self.lower, self.dx, self.n, self.periodic, 0.5)
 
     def interpolate(self, values, pts):
         idx, w = self.weights(pts)
@@ -354,10 +334,7 @@ class CellGrid:
     def storage_weights(self, pts):
         """As `weights`, with indices into a [z, y, x] cell array."""
         idx, w = self.weights(pts)
-        st = np.zeros(idx.shape[:2] + (3,), np.int64)
-        for a in range(self.dim):
-            st[..., 2 - a] = idx[..., a]
-        return st, w
+        return storage_indices(idx, ghost=0), w
 
 
 def make_grid(lower, upper, dx, walls, source="<solve>"):
