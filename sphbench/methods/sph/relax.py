@@ -14,8 +14,9 @@ import dataclasses
 import numpy as np
 
 from ...errors import ConfigError
-from .kernels import W, Smoothing, dWdr, support
+from .kernels import W, Smoothing, support
 from .pairs.pair_list import pair_rates
+from .pairs.reference import pair_geometry
 from .pairs.pair_loop import make_pair_loop
 from .particles import FLUID, lattice, particles_at
 from .terms import Terms
@@ -70,13 +71,8 @@ def shift_direction(x, kind, scene, settings, terms):
 
 def shift_direction_numpy(x, kind, kernel, h, spacing):
     """Dense numpy reference of `shift_direction` for a set without ghosts (small N)."""
-    n, dim = x.shape
-    dx = x[:, None, :] - x[None, :, :]
-    r = np.sqrt(np.sum(dx**2, axis=-1))
-    np.fill_diagonal(r, 1.0)
-    g = dWdr(kernel, r, h, dim) / r
-    np.fill_diagonal(g, 0.0)
-    out = -spacing**dim * np.sum(g[:, :, None] * dx, axis=1)
+    dx, _, g = pair_geometry(x, kernel, h)
+    out = -spacing**x.shape[1] * np.sum(g[:, :, None] * dx, axis=1)
     out[kind != FLUID] = 0.0
     return out
 

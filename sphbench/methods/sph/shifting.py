@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import ConfigError
-from .kernels import dWdr
+from .pairs.reference import pair_geometry
 from .particles import FLUID
 
 MAX_STEP = 0.1   # largest shift of one step, in spacings (as in relax.py)
@@ -65,11 +65,6 @@ def shift(sysm, x, rho, u, t):
 
 def gradients_numpy(x, vol, f, kernel, h):
     """Dense numpy reference of `gradients` for a set without ghosts: (grad C, grad f)."""
-    n, dim = x.shape
-    dx = x[:, None, :] - x[None, :, :]
-    r = np.sqrt(np.sum(dx**2, axis=-1))
-    np.fill_diagonal(r, 1.0)
-    g = dWdr(kernel, r, h, dim) / r
-    np.fill_diagonal(g, 0.0)
+    dx, _, g = pair_geometry(x, kernel, h)
     grad = g[:, :, None] * dx * vol[None, :, None]
     return np.sum(grad, axis=1), np.sum((f[None, :] - f[:, None])[:, :, None] * grad, axis=1)
