@@ -72,24 +72,32 @@ def test_suction_plateau_is_lost_to_clumping_with_subtraction(hs, full_err, sub_
     assert pm["min_pair_min"] > 0.9
 
 
+def _tension_cases(**remedy):
+    """The uniform tension, the suction front and the same front pushed (in compression only)
+    with a remedy against tension, under the leapfrog of the stability rows they mirror:
+    their metrics (uniform, suction, pushed)."""
+    kw = dict(background_pressure=True, integrator="leapfrog", **remedy)
+    uni = _run(load_scene(SCENES / "tensile-2d.toml"), h=1e-3, kernel="wendland_c2", **kw)
+    scene = load_scene(SCENES / "suction-2d.toml")
+    push = dataclasses.replace(scene, pistons=(dataclasses.replace(scene.pistons[0], v0=10.0),))
+    return uni, _run(scene, h=1e-3, **kw), _run(push, h=1e-3, **kw)
+
+
 def test_artificial_stress_keeps_the_tension_cases_apart():
     """Monaghan's artificial stress (eps = 0.3, n = 4) with subtraction: the uniform tension
     stays at rest (measured: smallest pair 1.00 s, pressure error 6e-9), the suction front's
     particles stay apart (smallest pair 0.99 s, against 0.77 s without; error 0.257 against
     0.928: the plateau's particle noise is left, docs/sph-equations.md), and the same wave in
     compression, never in tension, is unchanged to the last bit."""
-    stress = dict(background_pressure=True, artificial_stress=0.3, artificial_stress_n=4.0)
-    uni = _run(load_scene(SCENES / "tensile-2d.toml"), h=1e-3, kernel="wendland_c2", **stress)
+    uni, suc, with_st = _tension_cases(artificial_stress=0.3, artificial_stress_n=4.0)
     assert uni["min_pair_min"] > 1 - 1e-6
     assert uni["error_final"] < 1e-6
-    scene = load_scene(SCENES / "suction-2d.toml")
-    suc = _run(scene, h=1e-3, **stress)
     assert suc["min_pair_min"] >= 0.8
     assert suc["min_pair_min"] > 0.97
     assert suc["error_final"] < 0.3
+    scene = load_scene(SCENES / "suction-2d.toml")
     push = dataclasses.replace(scene, pistons=(dataclasses.replace(scene.pistons[0], v0=10.0),))
-    with_st = _run(push, h=1e-3, **stress)
-    without = _run(push, h=1e-3, background_pressure=True)
+    without = _run(push, h=1e-3, background_pressure=True, integrator="leapfrog")
     assert with_st["error_final"] == without["error_final"]
     assert with_st["min_pair_min"] == without["min_pair_min"]
 
@@ -124,14 +132,10 @@ def test_shifting_keeps_the_tension_cases_apart():
     front's particles stay apart (1.00 s) and its error is within the study's 0.2 (0.179,
     against 0.928 without shifting and 0.257 with the artificial stress); the pushed wave
     gets a little better (0.138 against 0.155)."""
-    kw = dict(background_pressure=True, shift_coefficient=0.3)
-    uni = _run(load_scene(SCENES / "tensile-2d.toml"), h=1e-3, kernel="wendland_c2", **kw)
+    uni, suc, push = _tension_cases(shift_coefficient=0.3)
     assert uni["min_pair_min"] > 1 - 1e-6
     assert uni["error_final"] < 1e-6
-    scene = load_scene(SCENES / "suction-2d.toml")
-    suc = _run(scene, h=1e-3, **kw)
     assert suc["min_pair_min"] >= 0.8
     assert suc["min_pair_min"] > 0.99
     assert suc["error_final"] < 0.2
-    push = dataclasses.replace(scene, pistons=(dataclasses.replace(scene.pistons[0], v0=10.0),))
-    assert _run(push, h=1e-3, **kw)["error_final"] < 0.15
+    assert push["error_final"] < 0.15
