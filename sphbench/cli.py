@@ -206,31 +206,29 @@ def find_study(name_or_path):
 
 
 def cmd_study(args):
-    from .study import kinds
     from .study.cache import cache_root
     from .study.executors import open_plan
+    from .study.preview import load_case_study
     from .study.run import run_study
 
     path = find_study(args.study)
-    if _plan_study(path, args):
+    study = load_case_study(path, args.only)     # None: a benchmark study
+    if study is not None and _plan_study(path, study, args):
         return 0
     writable_dir(args.reports, "--reports")
     writable_dir(cache_root(args.cache), "--cache")
     spread = args.workers is not None or args.scheduler or args.scheduler_file
-    if spread and kinds.benchmark_kind(path) is not None:
+    if spread and study is None:
         raise ConfigError(str(path), "benchmark", "--workers",
                           "a benchmark study times its points on an idle machine: run it "
                           "without --workers / --scheduler / --scheduler-file")
-    cases = ()
-    if args.workers is not None:      # their size estimates set the workers' memory limit
-        from .study.load import load_study
-        from .study.run import select
-        cases = select(load_study(path), args.only).cases
+    # with workers, the cases' size estimates set the workers' memory limit
+    cases = study.cases if args.workers is not None else ()
     with open_plan(args.workers, args.threads, args.scheduler, args.scheduler_file,
                    args.cache, cases=cases, argv=args.argv) as plan:
         table = run_study(path, reports_dir=args.reports, cache_dir=args.cache,
                           progress=not args.no_progress, only=args.only,
-                          retry_failed=args.retry_failed, plan=plan)
+                          retry_failed=args.retry_failed, plan=plan, study=study)
     a = table.attrs
     print(f"{path}: {len(table)} cases, {a['ran']} run, {a['cached']} from the cache, "
           f"{a['failed']} failed")
@@ -244,15 +242,13 @@ def cmd_study(args):
     return 0
 
 
-def _plan_study(path, args):
+def _plan_study(path, study, args):
     """Size every case the cache does not hold before any runs: refuse one that does not fit
     (memory, or over an hour without --force); with --dry-run print them all and return True."""
     from . import budget
     from .study.preview import preview_cases
 
-    plan = preview_cases(path, args.cache, args.only, args.retry_failed)
-    if plan is None:                  # a benchmark study: its own runner sizes itself
-        return False
+    plan = preview_cases(study, args.cache, args.retry_failed)
     if args.dry_run:
         model = budget.load_cost_model()
         total = 0.0
@@ -337,7 +333,7 @@ def cmd_bench(args):
 def cmd_studies(args):
     """Each study file: its cases, how many the cache holds, the estimated time of the rest."""
     from . import budget
-    from .study.preview import preview_cases
+    from .study.preview import load_case_study, preview_cases
 
     if args.paths:
         files = []
@@ -350,7 +346,8 @@ def cmd_studies(args):
     model, bad = budget.load_cost_model(), 0
     for name, f in files:
         try:
-            plan = preview_cases(f, args.cache)
+            study = load_case_study(f)
+            plan = None if study is None else preview_cases(study, args.cache)
         except ConfigError as exc:
             bad += 1
             print(f"sphbench: error: invalid study: {exc}", file=sys.stderr)

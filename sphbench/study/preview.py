@@ -21,16 +21,21 @@ def is_cached(root, key, retry_failed=False):
     return status == "ok" or (status in ("unstable", "failed") and not retry_failed)
 
 
-def preview_cases(path, cache_dir=None, only=None, retry_failed=False):
-    """PreviewedCase per case of the study file (restricted to `only`), or None for a study of
-    another kind (a [benchmark] table), which sizes its own work."""
+def preview_cases(study, cache_dir=None, retry_failed=False):
+    """PreviewedCase per case of a loaded (and selected) study."""
     from .. import budget
+
+    root = cache_root(cache_dir)
+    return [PreviewedCase(c, is_cached(root, c.key, retry_failed),
+                          budget.estimate_of(c.method, c.scene, c.settings))
+            for c in study.cases]
+
+
+def load_case_study(path, only=None):
+    """The study file loaded and restricted to `only`, or None for a study of another kind
+    (a [benchmark] table), which sizes its own work."""
     from .run import select
 
     if kinds.benchmark_kind(path) is not None:
         return None
-    study = select(load_study(path), only)
-    root = cache_root(cache_dir)
-    return [PreviewedCase(c, is_cached(root, c.key, retry_failed),
-                        budget.estimate_of(c.method, c.scene, c.settings))
-            for c in study.cases]
+    return select(load_study(path), only)

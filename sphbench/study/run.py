@@ -424,14 +424,15 @@ def _analysis_for(study):
 
 
 def run_study(path, reports_dir="reports", cache_dir=None, progress=True, only=None,
-              retry_failed=False, plan=None):
+              retry_failed=False, plan=None, study=None):
     """Run (or load from the cache) every case, write reports/<name>/, return the results table.
 
     The table's `attrs` hold report_dir, results_csv and the counts ran / cached / failed.
     With `only`, the table and report cover just those series and go to
     reports/<name>/only-<labels>/ (`report_dir`), leaving the full report as it was.
     `plan` (a Plan) says where the cases run (default: here, one after another) and what
-    provenance the runs and the report header record.
+    provenance the runs and the report header record. `study`: the study file already loaded
+    and restricted to `only` (preview.load_case_study), so that it is not read again.
     A study file with a [benchmark] table goes to its kind's module (sphbench.study.kinds).
     """
     plan = plan or Plan()
@@ -446,7 +447,8 @@ def run_study(path, reports_dir="reports", cache_dir=None, progress=True, only=N
         table = kind.run_study(path, reports_dir, cache_dir, progress, only, retry_failed)
         provenance_mod.stamp_report(table.attrs["report_dir"], plan.provenance)
         return table
-    study = select(load_study(path), only)
+    if study is None:
+        study = select(load_study(path), only)
     analysis = _analysis_for(study)
     outcomes = run_cases(study.cases, cache_dir, progress, retry_failed, plan)
     table = build_table(study, study.cases, outcomes, analysis)
