@@ -4,6 +4,7 @@ is allocated (the machine's free memory or --max-memory; an estimated hour or mo
 --force). `python -m sphbench.budget` refits the cost model from the committed reports."""
 from __future__ import annotations
 
+import functools
 import math
 import os
 import re
@@ -83,7 +84,9 @@ def work_of(est):
     return est.work or est.unknowns
 
 
+@functools.lru_cache(maxsize=None)
 def load_cost_model(path=COST_MODEL):
+    """The stored cost model (read once per process; `refit` rewrites the file)."""
     try:
         raw = tomllib.loads(Path(path).read_text())
     except (OSError, tomllib.TOMLDecodeError):
@@ -226,6 +229,7 @@ def refit(path=COST_MODEL):
                                        root / "reports" / name / "results.csv")
     coeffs = fit_cost(samples)
     _write_model(path, coeffs, sources)
+    load_cost_model.cache_clear()
     return coeffs
 
 
