@@ -220,20 +220,32 @@ def _write_model(path, coeffs, sources):
 
 
 def refit(path=COST_MODEL):
-    """Fit the cost model to the committed reports its file names, and rewrite it."""
+    """Fit the cost model to the committed reports its file names, and rewrite it. Returns
+    the coefficients and, per source study, the ratios measured / estimated."""
     root = Path(path).resolve().parent.parent
     sources = tomllib.loads(Path(path).read_text())["sources"]
-    samples = []
-    for name in sources:
-        samples += samples_from_report(root / "studies" / f"{name}.toml",
-                                       root / "reports" / name / "results.csv")
-    coeffs = fit_cost(samples)
+    samples = {name: samples_from_report(root / "studies" / f"{name}.toml",
+                                         root / "reports" / name / "results.csv")
+               for name in sources}
+    coeffs = fit_cost([s for rows in samples.values() for s in rows])
     _write_model(path, coeffs, sources)
     load_cost_model.cache_clear()
-    return coeffs
+    model = CostModel(coeffs)
+    ratios = {name: [wall / ((a + b * work) * (steps or 1))
+                     for method, dim, wall, steps, work in rows
+                     for a, b in [model.coefficients[(method, dim)]]]
+              for name, rows in samples.items()}
+    return coeffs, ratios
 
 
 if __name__ == "__main__":
-    for (m, d), (a, b) in sorted(refit().items()):
+    import statistics
+
+    coeffs, ratios = refit()
+    for (m, d), (a, b) in sorted(coeffs.items()):
         print(f"{m} {d}-D: {a:.3e} s + {b:.3e} s per unit of work, per step")
+    for name, r in ratios.items():
+        within = sum(0.25 <= x <= 4.0 for x in r)
+        print(f"{name}: {len(r)} cases, measured / estimated median {statistics.median(r):.2f}, "
+              f"{within} within 4x")
     sys.exit(0)
