@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ConfigError, SceneWarning
+from .physics import Physics, read_physics
 from .toml_tables import Table, read_toml
 
 AXES = "xyz"
@@ -178,6 +179,7 @@ class Scene:
     source: str = "<scene>"
     raw: dict = field(default_factory=dict, compare=False, repr=False)
     media: tuple = ()          # Region, ... ([[media]]); [medium] fills the rest
+    physics: Physics = Physics()   # declared effects ([physics]; sphbench.physics)
 
     @property
     def length(self):
@@ -206,7 +208,7 @@ class Scene:
             eff.append("initial_disturbance")
         if self.media:
             eff.append("several_media")
-        return tuple(eff)
+        return tuple(eff) + self.physics.effects
 
     @property
     def all_media(self):
@@ -370,12 +372,14 @@ def scene_from_dict(data, source="<scene>"):
         lt.finish()
         lines.append(ln)
     rec.finish()
+    physics = read_physics(root)
     root.finish()
 
     scene = Scene(name=name, description=description, dim=dim, lower=lower, upper=upper,
                   medium=medium, initial=Initial(profile, params), walls=walls,
                   pistons=tuple(pistons), t_end=t_end, snapshots=snaps, probes=probes,
-                  lines=tuple(lines), source=source, raw=data, media=media)
+                  lines=tuple(lines), source=source, raw=data, media=media,
+                  physics=physics)
     _check_physics(scene, ini)
     return scene
 
