@@ -8,7 +8,8 @@ A run directory holds:
                       v (N, dim) [m/s], optional rho, u, m, kind (SPH: density, energy, mass,
                       0 fluid / 1 fixed) and, for each recorded line k,
                       line{k}_x (n, dim) and line{k}_p (n,)
-  probes.csv          t and one gauge-pressure column per probe point (p0, p1, ...) [Pa]
+  probes.csv          t and one gauge-pressure column per probe point (p_probe0, p_probe1,
+                      ...: `probe_column`; not p0, the ambient pressure) [Pa]
   diagnostics.csv     t and the method's health / conservation quantities
   scene.json          the scene file's path and its full table, as run (written by
                       `sphbench run` and the study runner)
@@ -22,12 +23,20 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+_LEGACY_PROBE = re.compile(r"p(\d+)")
+
+
+def probe_column(k):
+    """Name of probe k's gauge-pressure column in probes.csv."""
+    return f"p_probe{k}"
 
 
 @dataclass
@@ -176,6 +185,10 @@ def load_result(directory):
         x, p, v = arr.pop("x"), arr.pop("p"), arr.pop("v")
         snaps.append(Snapshot(t, x, p, v, arr))
     probes = pd.read_csv(d / "probes.csv") if (d / "probes.csv").exists() else None
+    if probes is not None:
+        # run directories written before the columns were renamed called them p0, p1, ...
+        probes = probes.rename(columns=lambda c: probe_column(int(m.group(1)))
+                               if (m := _LEGACY_PROBE.fullmatch(c)) else c)
     diag = pd.read_csv(d / "diagnostics.csv") if (d / "diagnostics.csv").exists() else None
     extra = {k: v for k, v in meta.items()
              if k not in ("method", "scene", "settings", "cost", "snapshots")}

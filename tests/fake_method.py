@@ -124,7 +124,7 @@ def run(scene, s, out_dir=None, progress=False):
         writer.snapshot(snaps[-1])
         if s["h"] in CONTROL["unstable_h"]:
             raise UnstableRunError(f"fake guard: pressure blew up at t = {t}")
-    probes = pd.DataFrame({"t": list(scene.snapshots), "p0": [0.0] * len(snaps)})
+    probes = pd.DataFrame({"t": list(scene.snapshots), "p_probe0": [0.0] * len(snaps)})
     cost = {"wall_time_s": 0.01, "compile_time_s": 0.0, "steps": 10, "dof": s["n"]}
     result = Result("fake", scene.name, dict(s), snaps, probes, None, cost)
     writer.finish(result)

@@ -4,6 +4,7 @@ import ast
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from sphbench import exact
@@ -211,8 +212,15 @@ def test_run_writes_sampled_solution(tmp_path):
     probes = result.probes
     assert len(probes) >= 1000 and probes["t"].iloc[-1] == pytest.approx(scene.t_end)
     # the probe at x = 0.05 m sees the step arrive at x / c, to one sample
-    arrival = probes["t"][probes["p1"] > 0].iloc[0]
+    arrival = probes["t"][probes["p_probe1"] > 0].iloc[0]
     assert abs(arrival - 0.05 / scene.medium.c) <= probes["t"].diff().max()
+    # probe columns do not clash with p0, the ambient pressure; a run directory written with
+    # the old names (p0, p1, ...) reads back under the new ones
+    assert list(probes.columns) == ["t"] + [f"p_probe{k}" for k in range(len(scene.probes))]
+    assert back.probes.equals(probes)
+    old = probes.rename(columns={f"p_probe{k}": f"p{k}" for k in range(len(scene.probes))})
+    old.to_csv(tmp_path / "probes.csv", index=False)
+    pd.testing.assert_frame_equal(load_result(tmp_path).probes, back.probes)
 
 
 def _imported_modules(path, package):

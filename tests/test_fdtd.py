@@ -93,8 +93,8 @@ def test_piston_scene_at_1mm_reproduces_the_step(tmp_path):
     assert len(probes) == result.cost["steps"] + 1
     late = probes["t"] > (0.0105 + 10 * dx) / scene.medium.c
     early = probes["t"] < (0.0105 - 10 * dx) / scene.medium.c
-    assert abs(probes.loc[late, "p0"].mean() / z_v0 - 1.0) < 0.01
-    assert probes.loc[early, "p0"].abs().max() < 0.01 * z_v0
+    assert abs(probes.loc[late, "p_probe0"].mean() / z_v0 - 1.0) < 0.01
+    assert probes.loc[early, "p_probe0"].abs().max() < 0.01 * z_v0
     assert result.cost["dof"] == 101 and result.cost["compile_time_s"] >= 0.0
 
 

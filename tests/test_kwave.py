@@ -77,7 +77,7 @@ def _check_standing(scene, res, amp=1.5):
                 < EXACT_TOL
     for k, pt in enumerate(scene.probes):
         hist = exact.pressure_history(scene, pt, res.probes["t"].to_numpy(), None)
-        assert np.max(np.abs(res.probes[f"p{k}"].to_numpy() - hist)) / amp < EXACT_TOL
+        assert np.max(np.abs(res.probes[f"p_probe{k}"].to_numpy() - hist)) / amp < EXACT_TOL
     e = res.diagnostics["energy"].to_numpy()
     assert np.max(np.abs(e - e[0])) / e[0] < 1e-12
 

@@ -175,7 +175,7 @@ def _started_run(tmp_path):
 
 def test_guard_stop_writes_the_partial_result_then_raises(tmp_path):
     result, writer = _started_run(tmp_path)
-    probes = pd.DataFrame({"t": [0.0, 0.5, 1.0], "p0": [0.0, 1.5, -2.25]})
+    probes = pd.DataFrame({"t": [0.0, 0.5, 1.0], "p_probe0": [0.0, 1.5, -2.25]})
     diag = pd.DataFrame({"t": [0.0, 1.0], "energy": [1.0, 7e9]})
     with pytest.raises(UnstableRunError) as err:
         raise_unstable(result, writer, "run unstable at step 2", probes=probes,
@@ -187,7 +187,7 @@ def test_guard_stop_writes_the_partial_result_then_raises(tmp_path):
     assert meta["cost"] == {"steps": 2} and meta["dt"] == 0.5
     assert meta["snapshots"] == [{"t": 0.25, "file": "snapshot_000.npz"}]
     back = pd.read_csv(tmp_path / "probes.csv")
-    assert back["p0"].tolist() == [0.0, 1.5, -2.25]
+    assert back["p_probe0"].tolist() == [0.0, 1.5, -2.25]
     assert pd.read_csv(tmp_path / "diagnostics.csv")["energy"].tolist() == [1.0, 7e9]
     with np.load(tmp_path / "snapshot_000.npz") as z:
         assert float(z["t"]) == 0.25 and z["p"].tolist() == [1.0, 2.0]
@@ -195,7 +195,7 @@ def test_guard_stop_writes_the_partial_result_then_raises(tmp_path):
 
 def test_guard_stop_keeps_what_the_result_holds_and_reraises_the_solver_error(tmp_path):
     result, writer = _started_run(tmp_path)
-    result.probes = pd.DataFrame({"t": [0.0, 0.5], "p0": [3.0, 4.0]})
+    result.probes = pd.DataFrame({"t": [0.0, 0.5], "p_probe0": [3.0, 4.0]})
     result.cost = {"steps": 1}
     partial = object()
     err_in = UnstableSolveError("solver stopped", partial)
@@ -205,7 +205,7 @@ def test_guard_stop_keeps_what_the_result_holds_and_reraises_the_solver_error(tm
     assert isinstance(err.value, UnstableRunError)
     meta = json.loads((tmp_path / "meta.json").read_text())
     assert meta["status"] == "unstable" and meta["cost"] == {"steps": 1}
-    assert pd.read_csv(tmp_path / "probes.csv")["p0"].tolist() == [3.0, 4.0]
+    assert pd.read_csv(tmp_path / "probes.csv")["p_probe0"].tolist() == [3.0, 4.0]
     assert not (tmp_path / "diagnostics.csv").exists()        # none was recorded
 
 

@@ -472,7 +472,7 @@ def test_run_samples_snapshots_lines_and_probes(tmp_path):
     assert len(table) >= 1000
     for k, pt in enumerate(probes):
         for j in (0, 417, len(table) - 1):
-            assert table[f"p{k}"].iloc[j] == pytest.approx(
+            assert table[f"p_probe{k}"].iloc[j] == pytest.approx(
                 exact.pressure(sc, np.array([pt]), table["t"].iloc[j])[0], abs=1e-13)
-        np.testing.assert_allclose(exact.pressure_history(sc, pt, table["t"]), table[f"p{k}"],
+        np.testing.assert_allclose(exact.pressure_history(sc, pt, table["t"]), table[f"p_probe{k}"],
                                    atol=1e-14)

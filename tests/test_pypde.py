@@ -134,10 +134,10 @@ def test_periodic_axis_and_off_grid_snapshots_follow_the_exact_mode():
     assert len(probes) == r.cost["steps"] + 1 and probes["t"].iloc[-1] == 0.77
     last = r.snapshots[-1]
     grid = pypde.make_grid(scene, 1.0 / 32)
-    assert probes["p0"].iloc[-1] == pytest.approx(grid.interpolate(last.p, [[0.3, 0.2]])[0],
+    assert probes["p_probe0"].iloc[-1] == pytest.approx(grid.interpolate(last.p, [[0.3, 0.2]])[0],
                                                   rel=1e-12)
     ex = exact.pressure_history(scene, (0.3, 0.2), probes["t"].to_numpy())
-    assert np.abs(probes["p0"].to_numpy() - ex).max() < 1e-2
+    assert np.abs(probes["p_probe0"].to_numpy() - ex).max() < 1e-2
     assert np.abs(last.extra["line0_p"] - exact.pressure(scene, last.extra["line0_x"],
                                                          0.77)).max() < 1e-2
 
@@ -177,7 +177,7 @@ def test_gaussian_velocity_matches_an_fft_solution(pulse_runs):
     line = r.snapshot_at(0.3).extra
     assert rel_l2(line["line0_p"], grid.interpolate(p_ref, line["line0_x"])) < 0.04
     probe_ref = grid.interpolate(p_ref, [[0.7, 0.5]])[0]
-    assert abs(r.probes["p0"].iloc[-1] - probe_ref) < 0.04 * np.abs(p_ref).max()
+    assert abs(r.probes["p_probe0"].iloc[-1] - probe_ref) < 0.04 * np.abs(p_ref).max()
 
 
 def test_pulse_run_directory_round_trips(pulse_runs):

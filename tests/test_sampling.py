@@ -58,6 +58,6 @@ def test_snapshot_sampling_equals_the_solvers_own_probes(boundary):
     last = res.snapshots[-1]
     assert last.t == pytest.approx(res.probes["t"].iloc[-1], rel=1e-12)
     got = sample_pressure(res, last, np.array(probes), scene)
-    want = res.probes[["p0", "p1", "p2"]].iloc[-1].to_numpy()
+    want = res.probes[["p_probe0", "p_probe1", "p_probe2"]].iloc[-1].to_numpy()
     assert np.all(np.isfinite(want)) and np.abs(want).max() > 1.0
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())

@@ -113,7 +113,7 @@ def test_sph_particles_read_back_as_temporal_polydata(runs):
         assert meta == json.loads((runs["sph"] / "meta.json").read_text())
         scene = json.loads(_text(f["sphbench"].attrs["scene_json"]))
         assert scene["table"]["initial"]["width"] == 0.003
-        np.testing.assert_array_equal(f["sphbench/probes/p0"][:], res.probes["p0"])
+        np.testing.assert_array_equal(f["sphbench/probes/p_probe0"][:], res.probes["p_probe0"])
         np.testing.assert_array_equal(f["sphbench/diagnostics/kinetic_energy"][:],
                                       res.diagnostics["kinetic_energy"])
 
@@ -227,7 +227,7 @@ def test_probe_figure_draws_the_probes_and_the_exact_histories(runs):
     fig = P.probes_figure(res, scene)
     lines = fig.axes[0].get_lines()
     assert [ln.get_label().split(",")[0] for ln in lines] == ["fdtd", "exact"]
-    np.testing.assert_array_equal(lines[0].get_ydata(), res.probes["p0"])
+    np.testing.assert_array_equal(lines[0].get_ydata(), res.probes["p_probe0"])
     # probe 0 sits on the pulse centre: the exact history starts at the amplitude, 50 Pa
     assert lines[1].get_ydata()[0] == pytest.approx(50.0, rel=1e-9)
     assert fig.axes[0].get_ylabel() == "p - p0 [Pa]" and "[ms]" in fig.axes[-1].get_xlabel()

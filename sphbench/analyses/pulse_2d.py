@@ -27,6 +27,7 @@ from scipy.optimize import minimize_scalar  # noqa: E402
 from .. import metrics  # noqa: E402
 from .. import exact  # noqa: E402
 from ..report import failed_cases_lines, markdown_table, save_figure, write_table, write_text  # noqa: E402
+from ..result import probe_column  # noqa: E402
 from ..sampling import sample_pressure  # noqa: E402
 from ._claims import paper_claims  # noqa: E402
 from ._speed_verdict import claim_verdict, paper_row  # noqa: E402
@@ -102,7 +103,7 @@ def case_metrics(case, result, study):
         for k, pt in enumerate(scene.probes):
             p_ex = exact.pressure_history(scene, pt, t_ex)
             level = 0.5 * np.max(np.abs(p_ex))
-            ta, te = _arrival(times, result.probes[f"p{k}"].to_numpy(), level), \
+            ta, te = _arrival(times, result.probes[probe_column(k)].to_numpy(), level), \
                 _arrival(t_ex, p_ex, level)
             out[f"arrival_error_us@probe{k}"] = (ta - te) * 1e6
     return out

@@ -12,7 +12,7 @@ import pandas as pd
 from .. import exact
 from ..errors import ConfigError
 from ..exact.standing_mode import mode_parameters
-from ..result import Result, RunWriter, Snapshot
+from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import grid_estimate
 
@@ -80,10 +80,10 @@ def _probe_table(scene, c):
     cols = {"t": t}
     if scene.probes and exact.kind(scene) == "box_modal":     # all probes in one product
         hist = exact.modal_solution(scene, c).pressure_history(np.asarray(scene.probes), t)
-        cols.update({f"p{k}": hist[:, k] for k in range(len(scene.probes))})
+        cols.update({probe_column(k): hist[:, k] for k in range(len(scene.probes))})
         return pd.DataFrame(cols)
     for k, pt in enumerate(scene.probes):
-        cols[f"p{k}"] = exact.pressure_history(scene, pt, t, c)
+        cols[probe_column(k)] = exact.pressure_history(scene, pt, t, c)
     return pd.DataFrame(cols)
 
 

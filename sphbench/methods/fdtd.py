@@ -19,7 +19,7 @@ from numba import types
 from numba.extending import overload
 
 from ..errors import ConfigError
-from ..result import Result, RunWriter, Snapshot
+from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import (AXES, PERIODIC, UnstableSolveError, WallVelocities, cell_media,
                      grid_estimate, initial_field, line_samples, multilinear_weights,
@@ -449,7 +449,7 @@ class Solution:
     def probes_frame(self):
         cols = {"t": self.probe_t}
         for k in range(self.probe_p.shape[1]):
-            cols[f"p{k}"] = self.probe_p[:, k]
+            cols[probe_column(k)] = self.probe_p[:, k]
         return pd.DataFrame(cols)
 
 

@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError
-from ..result import Result, RunWriter, Snapshot
+from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import (AXES, PERIODIC, OffGridTimes, UnstableSolveError, WallVelocities,
                      cell_media, initial_field, line_samples, plan_steps, progress_bar,
@@ -503,7 +503,7 @@ class Solution:
     def probes_frame(self):
         cols = {"t": self.probe_t}
         for k in range(self.probe_p.shape[1]):
-            cols[f"p{k}"] = self.probe_p[:, k]
+            cols[probe_column(k)] = self.probe_p[:, k]
         return pd.DataFrame(cols)
 
 

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError
-from ..result import Result, RunWriter, Snapshot
+from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import (AXES, OffGridTimes, line_samples, plan_steps, progress_bar, raise_unstable,
                      sound_speed, whole_cells, grid_estimate)
@@ -403,7 +403,7 @@ def run(scene, settings, out_dir=None, progress=False):
         t_probe[-1] = scene.t_end
     cols = {"t": t_probe}
     for k in range(len(scene.probes)):
-        cols[f"p{k}"] = probe_p[:done + 1, k]
+        cols[probe_column(k)] = probe_p[:done + 1, k]
     result.probes = pd.DataFrame(cols)
     result.diagnostics = pd.DataFrame(diag, columns=["t", "step", "energy"])
     result.cost = {"wall_time_s": wall, "compile_time_s": import_s + setup_s,

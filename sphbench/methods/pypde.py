@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError
-from ..result import Result, RunWriter, Snapshot
+from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import (AXES, UnstableSolveError, line_samples, plan_steps, progress_bar,
                      raise_unstable, sound_speed, whole_cells, grid_estimate, steps_to)
@@ -311,7 +311,7 @@ class Solution:
         p = np.asarray(self.probe_p, float).reshape(len(self.probe_t), n_probes)
         cols = {"t": np.asarray(self.probe_t, float)}
         for k in range(n_probes):
-            cols[f"p{k}"] = p[:, k]
+            cols[probe_column(k)] = p[:, k]
         return pd.DataFrame(cols)
 
     def diagnostics_frame(self):

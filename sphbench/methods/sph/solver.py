@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ...errors import ConfigError
-from ...result import Result, RunWriter, Snapshot
+from ...result import Result, RunWriter, Snapshot, probe_column
 from ..common import line_samples, plan_steps, progress_bar, raise_unstable, whole_cells
 from .boundary import treatment
 from .boundary.planes import wall_positions
@@ -527,7 +527,7 @@ def run(scene, settings, out_dir=None, progress=False):
 
 
 def _probe_cols(probes):
-    return ["t"] + [f"p{i}" for i in range(probes.shape[0])]
+    return ["t"] + [probe_column(i) for i in range(probes.shape[0])]
 
 
 def _cost(t_wall, compile_time, steps, sysm):
