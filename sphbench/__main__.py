@@ -1,6 +1,6 @@
 """`python -m sphbench` runs the sphbench program."""
 import sys
 
-from .cli import main
+from .entry import main
 
 sys.exit(main())

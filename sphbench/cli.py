@@ -608,11 +608,14 @@ def _raise_terminated(signum, frame):
 
 
 def main(argv=None):
-    parser = build_parser()
     try:
+        parser = build_parser()
         args = parser.parse_args(argv)
     except SystemExit as exc:      # --help (0) or a usage error (2): return, do not exit
         return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
+    except KeyboardInterrupt:
+        print("sphbench: interrupted while starting; nothing was run", file=sys.stderr)
+        return 130
     args.argv = ["sphbench", *(sys.argv[1:] if argv is None else argv)]   # for provenance
     try:
         old_term = signal.signal(signal.SIGTERM, _raise_terminated)

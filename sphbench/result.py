@@ -10,7 +10,9 @@ A run directory holds:
                       line{k}_x (n, dim) and line{k}_p (n,)
   probes.csv          t and one gauge-pressure column per probe point (p_probe0, p_probe1,
                       ...: `probe_column`; not p0, the ambient pressure) [Pa]
-  diagnostics.csv     t and the method's health / conservation quantities
+  diagnostics.csv     the core columns of every method (t, step, acoustic_energy, max_abs_p,
+                      max_speed: sphbench.methods.diagnostics), then the method's own health /
+                      conservation quantities
   scene.json          the scene file's path and its full table, as run (written by
                       `sphbench run` and the study runner)
 

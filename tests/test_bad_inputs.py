@@ -369,6 +369,32 @@ def test_interrupted_study_speaks_of_the_cache(capsys):
     assert "study interrupted; its finished cases are kept" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("where", ["importing the CLI", "building the parser"])
+def test_interrupt_while_starting_is_one_line(where, capsys, monkeypatch):
+    import importlib
+    import sys
+
+    from sphbench import cli, entry
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    if where == "importing the CLI":
+        class Interrupting:            # the import of sphbench.cli is cut short by Ctrl-C
+            @staticmethod
+            def find_spec(name, path=None, target=None):
+                if name == "sphbench.cli":
+                    interrupt()
+        monkeypatch.delitem(sys.modules, "sphbench.cli")
+        monkeypatch.delattr(importlib.import_module("sphbench"), "cli")
+        monkeypatch.setattr(sys, "meta_path", [Interrupting(), *sys.meta_path])
+    else:
+        monkeypatch.setattr(cli, "build_parser", interrupt)
+    assert entry.main(["studies"]) == 130
+    err = capsys.readouterr().err
+    assert err == "sphbench: interrupted while starting; nothing was run\n"
+
+
 # ---------------------------------------------------------------------------------------------
 # --only never overwrites the full report
 

@@ -122,7 +122,7 @@ def test_piston_plateau_doubles_after_reflection(side, dim):
 def _energy_drift(n, periods=4):
     t_end = periods * np.sqrt(2.0)          # mode (1, 1) of the unit box, c = 1
     diag = fdtd.run(box(2, (1, 1), t_end), settings(dx=1.0 / n, guard_interval=5)).diagnostics
-    e = diag["energy"].to_numpy()
+    e = diag["acoustic_energy"].to_numpy()
     return e, e[-1] / e[0] - 1.0
 
 
@@ -178,7 +178,7 @@ def _noise_run(dim, frac, steps):
 def test_the_stated_cfl_limit_is_the_real_one(dim, above, steps):
     # just below the limit: bounded, the energy only decays
     sol = _noise_run(dim, 0.98, steps)
-    e = sol.diagnostics["energy"].to_numpy()
+    e = sol.diagnostics["acoustic_energy"].to_numpy()
     assert sol.steps == steps and e.max() <= e[0] * (1 + 1e-12)
     # above it: the guard stops the run (von Neumann amplitude growth per step: 1-D 8 % at
     # 1.02x, 2-D / 3-D 3e-3 at 1.2x, i.e. blow-up within a few thousand steps)

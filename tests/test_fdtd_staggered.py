@@ -47,7 +47,7 @@ DENSE = {"name": "dense", "lower": [0.9, 0.0], "upper": [1.5, 1.0], "rho0": 4.0,
 def test_discrete_energy_is_conserved_to_rounding(walls, media):
     # 120 time units at half the CFL limit: 5,431 steps, about 80 crossings of the box
     result = fs.run(pulse_box(walls, media), settings(dx=1.0 / 16, guard_interval=20))
-    e = result.diagnostics["energy"].to_numpy()
+    e = result.diagnostics["acoustic_energy"].to_numpy()
     assert result.cost["steps"] > 5000 and len(e) > 250
     # measured: 3e-15 (rigid), 4e-15 (two media, periodic y)
     assert np.abs(e - e[0]).max() <= 1e-12 * e[0]
@@ -61,7 +61,7 @@ def test_piston_work_balances_the_energy_change_to_rounding():
     scene = tube("x_lower", length, t_end)
     result = fs.run(scene, settings(dx=2e-4, guard_interval=5))
     d = result.diagnostics
-    balance = d.energy - d.energy[0] - d.piston_work
+    balance = d.acoustic_energy - d.acoustic_energy[0] - d.piston_work
     assert d.piston_work.iloc[-1] > 0.0
     assert np.abs(balance).max() <= 1e-12 * d.piston_work.iloc[-1]     # measured 8e-16
     # the plateau rho0 c V0 behind the front, doubled at the rigid end: measured 0.99991 and
@@ -131,7 +131,7 @@ def test_the_stated_cfl_limit_is_the_real_one(dim):
                         walls_all(dim, "periodic"), p_init=p0,
                         times=[steps * dt * (1 - 1e-12)], guard_interval=50)
     sol = noise_run(0.999)                 # at the limit: bounded, the energy kept
-    e = sol.diagnostics["energy"].to_numpy()
+    e = sol.diagnostics["acoustic_energy"].to_numpy()
     assert sol.steps == 1000 and np.abs(e - e[0]).max() <= 1e-11 * e[0]
     with pytest.raises(UnstableRunError) as err:   # 2 % above: the checkerboard grows 1.5x/step
         noise_run(1.02)
@@ -195,7 +195,7 @@ def test_two_media_reflection_and_transmission():
     m = two_media.rt_metrics(scene, result)
     # measured at 900 cells: R_err 1.9e-4, T_err 2.8e-5 (MacCormack at the same dx: 4e-5)
     assert m["R_err"] < 1e-3 and m["T_err"] < 1e-3
-    e = result.diagnostics["energy"].to_numpy()
+    e = result.diagnostics["acoustic_energy"].to_numpy()
     assert np.abs(e - e[0]).max() <= 1e-12 * e[0]
 
 

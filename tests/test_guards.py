@@ -104,7 +104,7 @@ def test_kwave_is_bounded_far_above_its_stated_limit(monkeypatch):
     monkeypatch.setattr(kwave, "cfl_limit", lambda dim: 100.0)   # let 10 x through check()
     with pytest.warns(UserWarning, match="exceeds pseudospectral stability limit"):
         res = kwave.run(scene, _kwave_settings(dt=10 * limit, guard_interval=1))   # k-Wave warns
-    e = res.diagnostics["energy"].to_numpy()
+    e = res.diagnostics["acoustic_energy"].to_numpy()
     assert res.cost["steps"] <= 20 and np.all(np.abs(e / e[0] - 1) < 1e-12)
 
 

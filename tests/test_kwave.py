@@ -78,7 +78,7 @@ def _check_standing(scene, res, amp=1.5):
     for k, pt in enumerate(scene.probes):
         hist = exact.pressure_history(scene, pt, res.probes["t"].to_numpy(), None)
         assert np.max(np.abs(res.probes[f"p_probe{k}"].to_numpy() - hist)) / amp < EXACT_TOL
-    e = res.diagnostics["energy"].to_numpy()
+    e = res.diagnostics["acoustic_energy"].to_numpy()
     assert np.max(np.abs(e - e[0])) / e[0] < 1e-12
 
 
@@ -142,7 +142,7 @@ def test_initial_velocity_periodic_2d_matches_the_fft_solution():
     np.testing.assert_array_equal(res.snapshots[0].p, 0.0)
     v0, _ = scene.initial.fields(res.snapshots[0].x, scene)
     assert rel(res.snapshots[0].v, v0) < EXACT_TOL
-    e = res.diagnostics["energy"].to_numpy()
+    e = res.diagnostics["acoustic_energy"].to_numpy()
     assert np.max(np.abs(e - e[0])) / e[0] < 1e-12
 
 

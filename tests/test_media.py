@@ -243,8 +243,8 @@ def test_fdtd_reflection_and_transmission(z):
     assert m["R_integral_err"] < lim and m["T_integral_err"] < lim
     # the energy lost by the pulses is the scheme's dissipation (the guard's energy column)
     d = res.diagnostics
-    assert 1 - d.energy.iloc[-1] / d.energy.iloc[0] == pytest.approx(m["E_err"], rel=0.05)
-    assert abs(d.energy.iloc[0] / I.energy(sc) - 1) < 1e-6
+    assert 1 - d.acoustic_energy.iloc[-1] / d.acoustic_energy.iloc[0] == pytest.approx(m["E_err"], rel=0.05)
+    assert abs(d.acoustic_energy.iloc[0] / I.energy(sc) - 1) < 1e-6
 
 
 def test_fdtd_error_converges():

@@ -232,8 +232,9 @@ def test_probe_figure_draws_the_probes_and_the_exact_histories(runs):
     assert lines[1].get_ydata()[0] == pytest.approx(50.0, rel=1e-9)
     assert fig.axes[0].get_ylabel() == "p - p0 [Pa]" and "[ms]" in fig.axes[-1].get_xlabel()
     fig = P.diagnostics_figure(res, scene)
-    energy = [ax for ax in fig.axes if ax.get_lines() and "energy [J / m]" == ax.get_ylabel()]
-    np.testing.assert_array_equal(energy[0].get_lines()[0].get_ydata(), res.diagnostics["energy"])
+    energy = [ax for ax in fig.axes if ax.get_ylabel() == "acoustic_energy [J / m]"]
+    np.testing.assert_array_equal(energy[0].get_lines()[0].get_ydata(),
+                                  res.diagnostics["acoustic_energy"])
 
 
 def _png_ok(path, min_w, min_h):

@@ -44,7 +44,7 @@ def _long_time(case, result):
         return {"energy_error": float(np.max(np.abs(E - E[0])) / e0),
                 "energy_growth": float(d.kinetic_energy.max() / e0),
                 "escaped": int(np.sum(~inside.all(axis=1))), **out}
-    E = d.energy.to_numpy()
+    E = d.acoustic_energy.to_numpy()
     return {"energy_error": float(np.max(np.abs(E - E[0])) / E[0]),
             "energy_growth": float(E.max() / E[0]), "escaped": 0, **out}
 

@@ -82,14 +82,20 @@ class WallVelocities:
 
     def table(self, times):
         """(T, 6) wall velocities at the given times; tracks the largest piston speed."""
+        table = self.at(times)
+        for i, (col, side, _) in enumerate(self.sides):
+            self.vmax[i] = max(self.vmax[i], float(np.abs(table[:, col]).max()))
+        return table
+
+    def at(self, times):
+        """(T, 6) wall velocities at the given times, without tracking (for diagnostics)."""
         table = np.zeros((len(times), 6))
-        for i, (col, side, fn) in enumerate(self.sides):
+        for col, side, fn in self.sides:
             try:
                 speed = np.broadcast_to(np.asarray(fn(times), float), times.shape)
             except (TypeError, ValueError):          # a scalar-only history
                 speed = np.array([float(fn(t)) for t in times])
             table[:, col] = speed if side.endswith("lower") else -speed
-            self.vmax[i] = max(self.vmax[i], float(np.abs(speed).max()))
         return table
 
     def work_bound(self, t, z, c):

@@ -12,6 +12,7 @@ import pandas as pd
 from .. import exact
 from ..errors import ConfigError
 from ..exact.standing_mode import mode_parameters
+from .diagnostics import CORE, core_row
 from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import grid_estimate
@@ -101,6 +102,9 @@ def run(scene, settings, out_dir=None, progress=False):
         sol = exact.modal_solution(scene, c)
         meta["modal"] = sol.describe()
     result = Result(method="exact", scene=scene.name, settings=dict(settings), meta=meta)
+    cell = float(np.prod([L / n for L, n in zip(scene.length, counts)]))   # cell-centred samples
+    props = scene.medium_properties(x)
+    diag = []
     for t in scene.snapshots:
         extra = {}
         for k, line in enumerate(scene.lines):
@@ -113,11 +117,13 @@ def run(scene, settings, out_dir=None, progress=False):
         else:
             p_t, v_t = exact.pressure(scene, x, t, c), exact.velocity(scene, x, t, c)
         snap = Snapshot(t, x, p_t, v_t, extra)
+        diag.append(core_row(t, 0, p_t, v_t, cell, props["rho0"], props["K"]))
         result.snapshots.append(snap)
         writer.snapshot(snap)
         if progress:
             print(f"exact: snapshot t = {t:.6g} s")
     result.probes = _probe_table(scene, c)
+    result.diagnostics = pd.DataFrame(diag, columns=list(CORE))
     result.cost = {"wall_time_s": time.perf_counter() - start, "compile_time_s": 0.0,
                    "steps": 0, "dof": int(len(x))}
     writer.finish(result)

@@ -19,6 +19,7 @@ from numba import types
 from numba.extending import overload
 
 from ..errors import ConfigError
+from .diagnostics import CORE, extremes
 from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import (AXES, PERIODIC, UnstableSolveError, WallVelocities, cell_media,
@@ -579,15 +580,14 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
     st.hold_walls(wall.table(np.zeros(1))[0])
     sol.probe_p[0] = st.probes_now()
     e0 = st.energy()[0]
-    diag = [(0.0, 0, e0, 0.0)]
+    diag = [(0.0, 0, e0, *extremes(*st.fields()), 0.0)]
     bar = progress_bar(progress, total, "fdtd")
     start, step, io_s, t0 = time.perf_counter(), 0, 0.0, 0.0
 
     def close():          # wall time: stepping, guards and probes; not the output callbacks
         sol.steps, sol.wall_time_s = step, time.perf_counter() - start - io_s
         sol.probe_t, sol.probe_p = sol.probe_t[:step + 1], sol.probe_p[:step + 1]
-        sol.diagnostics = pd.DataFrame(diag, columns=["t", "step", "energy",
-                                                      "energy_injected_bound"])
+        sol.diagnostics = pd.DataFrame(diag, columns=[*CORE, "energy_injected_bound"])
         bar.close()
 
     for t1, m, h, _, _ in plan:
@@ -602,7 +602,7 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
             step += chunk
             e, finite, worst = st.energy()
             injected = wall.work_bound(t_lev[-1], z_bound, c)
-            diag.append((float(t_lev[-1]), step, e, injected))
+            diag.append((float(t_lev[-1]), step, e, *extremes(*st.fields()), injected))
             ref = max(e0, injected)
             if not finite or e > GROWTH_LIMIT * max(ref, 1e-300):
                 close()

@@ -26,6 +26,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError
+from .diagnostics import CORE, extremes
 from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import (AXES, PERIODIC, OffGridTimes, UnstableSolveError, WallVelocities,
@@ -507,8 +508,7 @@ class Solution:
         return pd.DataFrame(cols)
 
 
-DIAGNOSTICS = ["t", "step", "energy", "piston_work", "energy_half_step",
-               "energy_injected_bound"]
+DIAGNOSTICS = [*CORE, "piston_work", "energy_half_step", "energy_injected_bound"]
 
 
 def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init=None,
@@ -543,7 +543,8 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
     sol.probe_p[0] = st.probes_now()
     e0, eh0, _, _ = st.energy(h_first)
     work = 0.0
-    diag = [(0.0, 0, e0, 0.0, eh0, 0.0)]
+    diag = [(0.0, 0, e0, *extremes(*st.fields(h_first, wall.at(np.zeros(1))[0])), 0.0, eh0,
+             0.0)]
     bar = progress_bar(progress, total, NAME)
     start, step, io_s, t0, h_now = time.perf_counter(), 0, 0.0, 0.0, h_first
 
@@ -569,7 +570,8 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
             step += chunk
             e, eh, finite, worst = st.energy(h)
             injected = wall.work_bound(t_lev[-1], st.z_max, c)
-            diag.append((float(t_lev[-1]), step, e, work, eh, injected))
+            diag.append((float(t_lev[-1]), step, e,
+                         *extremes(*st.fields(h, wall.at(t_lev[-1:])[0])), work, eh, injected))
             ref = max(eh0, injected)
             if not finite or eh > GROWTH_LIMIT * max(ref, 1e-300):
                 close()

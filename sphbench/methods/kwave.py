@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError
+from .diagnostics import CORE, extremes
 from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import (AXES, OffGridTimes, line_samples, plan_steps, progress_bar, raise_unstable,
@@ -370,7 +371,7 @@ def run(scene, settings, out_dir=None, progress=False):
                 scene.lines, lambda pts: Box.contract(p_ext, box.weights(pts, method))))
             result.snapshots.append(snap)
             writer.snapshot(snap)
-            diag.append((t, step, energy))
+            diag.append((t, step, energy, *extremes(p, v)))
         return bool(np.all(np.isfinite(p)) and np.all(np.isfinite(v)))
 
     e0 = _energy(p_init, v_init, rho0, c, dx, box.dim)
@@ -405,7 +406,7 @@ def run(scene, settings, out_dir=None, progress=False):
     for k in range(len(scene.probes)):
         cols[probe_column(k)] = probe_p[:done + 1, k]
     result.probes = pd.DataFrame(cols)
-    result.diagnostics = pd.DataFrame(diag, columns=["t", "step", "energy"])
+    result.diagnostics = pd.DataFrame(diag, columns=list(CORE))
     result.cost = {"wall_time_s": wall, "compile_time_s": import_s + setup_s,
                    "import_time_s": import_s, "setup_time_s": setup_s, "output_time_s": io_s,
                    "steps": done, "dof": box.size, "cells": box.size,

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError
+from .diagnostics import CORE, acoustic_energy, extremes
 from ..result import Result, RunWriter, Snapshot, probe_column
 from ..settings import Option
 from .common import (AXES, UnstableSolveError, line_samples, plan_steps, progress_bar,
@@ -300,6 +301,8 @@ class Solution:
     probe_t: list = field(default_factory=list)
     probe_p: list = field(default_factory=list)
     diagnostics: list = field(default_factory=list)      # (t, step, wave_energy, max |p|)
+    # (acoustic energy, max |v|) at the output times, where the velocity is reconstructed
+    at_outputs: dict = field(default_factory=dict)
     steps: int = 0
     dt: float = 0.0
     wall_time_s: float = 0.0
@@ -315,7 +318,13 @@ class Solution:
         return pd.DataFrame(cols)
 
     def diagnostics_frame(self):
-        return pd.DataFrame(self.diagnostics, columns=["t", "step", "wave_energy", "max_abs_p"])
+        """The core columns (acoustic energy and max speed only at output times: NaN between),
+        then the semi-discrete wave energy."""
+        df = pd.DataFrame(self.diagnostics, columns=["t", "step", "wave_energy", "max_abs_p"])
+        nan = (np.nan, np.nan)
+        df["acoustic_energy"] = [self.at_outputs.get(t, nan)[0] for t in df["t"]]
+        df["max_speed"] = [self.at_outputs.get(t, nan)[1] for t in df["t"]]
+        return df[[*CORE, "wave_energy"]].sort_values("t", kind="stable", ignore_index=True)
 
 
 def _solver(eq, stepper, backend):
@@ -404,9 +413,13 @@ def solve(grid, c, p0, rate0, times, dt_max, probes=(), stepper="runge-kutta",
                 continue
             if rem > 0.0:
                 sol.offgrid_outputs += 1
-                emit(t, *offgrid(rem, t_grid))
+                fields = offgrid(rem, t_grid)
             else:
-                emit(t, state.data[0].reshape(-1).copy(), state.data[1].reshape(-1).copy())
+                fields = state.data[0].reshape(-1).copy(), state.data[1].reshape(-1).copy()
+            emit(t, *fields)
+            if all(row[0] != t for row in sol.diagnostics[-2:]):   # a row at every output
+                sol.diagnostics.append((t, step, grid.wave_energy(*fields, c),
+                                        float(np.max(np.abs(fields[0])))))
 
     bar = progress_bar(progress, total, "pypde")
     start = time.perf_counter()
@@ -486,11 +499,15 @@ def run(scene, settings, out_dir=None, progress=False):
                                       "(p_t - p_t(0)) / c^2 (DCT/FFT Poisson, central "
                                       "differences)"})
 
+    at_outputs = {}
+
     def on_output(t, p, pt):
         if t not in snaps:
             return
         phi = grid.poisson((pt - rate0) / c ** 2)
         v = w0 - grid.gradient(phi) / rho0
+        at_outputs[t] = (acoustic_energy(p, v, grid.dx ** scene.dim, rho0, rho0 * c ** 2),
+                         extremes(p, v)[1])
         extra = {"p_t": pt, **line_samples(scene.lines, lambda pts: grid.interpolate(p, pts))}
         snap = Snapshot(t, x, p, v, extra)
         result.snapshots.append(snap)
@@ -501,8 +518,10 @@ def run(scene, settings, out_dir=None, progress=False):
                     settings.get("probe_interval", 1), settings.get("guard_interval", 100),
                     on_output, progress)
     except UnstableSolveError as err:
+        err.partial.at_outputs = at_outputs
         _fill_result(result, err.partial, len(scene.probes), c)
         raise_unstable(result, writer, str(err), error=err)
+    sol.at_outputs = at_outputs
     _fill_result(result, sol, len(scene.probes), c)
     writer.finish(result)
     return result

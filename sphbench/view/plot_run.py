@@ -240,7 +240,9 @@ def probes_figure(result, scene):
 def _units(dim):
     per = {1: " / m^2", 2: " / m", 3: ""}[dim]         # per unit cross-section or depth
     return {"mass": f"kg{per}", "kinetic_energy": f"J{per}", "total_energy": f"J{per}",
-            "energy": f"J{per}", "energy_injected_bound": f"J{per}", "volume": f"m^{dim}",
+            "acoustic_energy": f"J{per}", "wave_energy": f"Pa^2 m^{dim - 2}",
+            "energy_half_step": f"J{per}", "piston_work": f"J{per}",
+            "energy_injected_bound": f"J{per}", "volume": f"m^{dim}", "max_abs_p": "Pa",
             "max_speed": "m/s", "min_rho": "kg/m^3", "max_rho": "kg/m^3",
             "momentum_x": f"kg m/s{per}", "momentum_y": f"kg m/s{per}",
             "momentum_z": f"kg m/s{per}"}

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ...errors import ConfigError
+from ..diagnostics import core_row
 from ...result import Result, RunWriter, Snapshot, probe_column
 from ..common import line_samples, plan_steps, progress_bar, raise_unstable, whole_cells
 from .boundary import treatment
@@ -259,10 +260,15 @@ def _snapshot(sysm, t, x, v, rho, u):
     return Snapshot(t=t, x=x.copy(), p=p, v=v.copy(), extra=extra)
 
 
-def _diagnostics(sysm, t, x, v, rho, u):
+def _diagnostics(sysm, t, step, x, v, rho, u, medium):
+    """The core columns over the fluid particles (`medium`: their mask, rho0 and K), then
+    SPH's conservation quantities over all particles."""
     m = sysm.parts.m
+    fluid, rho0, K = medium
+    p_fluid = (sysm.pressure(rho, u) - sysm.p0)[fluid]
+    row = core_row(t, step, p_fluid, v[fluid], m[fluid] / rho[fluid], rho0, K)
     ke = 0.5 * np.sum(m * np.sum(v * v, axis=1))
-    row = {"t": t, "mass": m.sum(), "kinetic_energy": ke,
+    row |= {"mass": m.sum(), "kinetic_energy": ke,
            "total_energy": ke + np.sum(m * u), "volume": np.sum(m / rho),
            "max_speed": float(np.sqrt(np.max(np.sum(v * v, axis=1)))),
            "min_rho": float(rho.min()), "max_rho": float(rho.max())}
@@ -475,7 +481,10 @@ def run(scene, settings, out_dir=None, progress=False):
             probe_rows.append([tt, *vals])
 
     record_probes(t)
-    diag_rows.append(_diagnostics(sysm, t, x, v, rho, u))
+    fluid = P.kind == FLUID
+    props = scene.medium_properties(P.x[fluid])
+    medium = (fluid, props["rho0"], props["K"])
+    diag_rows.append(_diagnostics(sysm, t, 0, x, v, rho, u, medium))
     if 0.0 in scene.snapshots:
         snap = _snapshot(sysm, 0.0, x, v, rho, u)
         result.snapshots.append(snap), writer.snapshot(snap)
@@ -503,7 +512,7 @@ def run(scene, settings, out_dir=None, progress=False):
                 rates = new_rates
                 record_probes(t)
             if broken or steps % interval == 0 or steps == total:
-                diag_rows.append(_diagnostics(sysm, t, x, v, rho, u))
+                diag_rows.append(_diagnostics(sysm, t, steps, x, v, rho, u, medium))
                 why = _guard(sysm, steps, t, x, v, rho, u, ke_limit)
                 if broken and why is None:
                     why = "non-finite or runaway positions or velocities"
