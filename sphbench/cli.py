@@ -119,7 +119,7 @@ def find_scene(name_or_path):
 
 
 def cmd_run(args):
-    from .result import ensure_saved, mark_stopped, mark_unstable, write_scene
+    from .result import add_to_meta, ensure_saved, mark_stopped, mark_unstable, write_scene
     from .scene import load_scene
     from .study import provenance
     from .study.executors import numba_threads
@@ -130,8 +130,7 @@ def cmd_run(args):
     resolved = settings.resolve(args.method, _settings_layers(args.method, args.settings),
                                 overrides)
     module = methods.get(args.method)
-    if hasattr(module, "check"):
-        module.check(scene, dict(resolved))
+    methods.check(args.method, scene, resolved)     # declared effects, then the method's own
     from . import budget
     est = budget.estimate_of(args.method, scene, resolved)
     if args.dry_run:
@@ -153,6 +152,7 @@ def cmd_run(args):
     except UnstableRunError as exc:
         # Keep the partial run readable (meta.json with status "unstable") before exiting 3.
         mark_unstable(out, args.method, scene, resolved, str(exc))
+        add_to_meta(out, "effects", methods.effects_record(args.method, scene))
         raise
     except KeyboardInterrupt as exc:
         what = "SIGTERM" if isinstance(exc, Terminated) else "Ctrl-C (KeyboardInterrupt)"
@@ -162,6 +162,7 @@ def cmd_run(args):
     ensure_saved(out, result)
     write_scene(out, scene)
     provenance.stamp_run(out, prov)
+    add_to_meta(out, "effects", methods.effects_record(args.method, scene))
     print(_summary(args.method, scene.name, result.cost, out))
     if args.vtk:
         from .view.vtkhdf import export_run
@@ -214,6 +215,11 @@ def cmd_study(args):
     path = find_study(args.study)
     study = load_case_study(path, args.only)     # None: a benchmark study
     if study is not None and _plan_study(path, study, args):
+        return 0
+    if study is None and args.dry_run:
+        # a benchmark times itself: running it would be the opposite of a dry run (and would
+        # rewrite its report)
+        print(f"{path}: benchmark study (sizes itself while it runs; see README): nothing run")
         return 0
     writable_dir(args.reports, "--reports")
     writable_dir(cache_root(args.cache), "--cache")
@@ -393,6 +399,8 @@ def cmd_scenes(args):
             s = load_scene(f)
             print(f"{f}: {s.name} ({s.dim}-D, effects: {', '.join(s.effects) or 'none'}) "
                   f"{s.description}")
+            if args.effects:
+                print(_effects_table(s))
         except ConfigError as exc:
             invalid += 1
             print(f"sphbench: error: invalid scene: {exc}", file=sys.stderr)
@@ -402,6 +410,17 @@ def cmd_scenes(args):
               file=sys.stderr)
         return 2
     return 0
+
+
+def _effects_table(scene):
+    """The scene's declarable effects: declared?, estimated size, verdict (docs/effects.md)."""
+    from . import effects
+    head = ("effect", "declared", "estimate", f"verdict (tolerance {effects.TOLERANCE:g})",
+            "why")
+    rows = [head] + effects.table_rows(scene)
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    return "\n".join("    " + "  ".join(c.ljust(w) for c, w in zip(r[:4], widths)) + "  " + r[4]
+                     for r in rows)
 
 
 def _fmt_default(opt):
@@ -567,6 +586,9 @@ def build_parser():
                                     "invalid.")
     sc.add_argument("paths", nargs="*", metavar="PATH",
                     help="scene files or directories of them (default: studies/scenes/)")
+    sc.add_argument("--effects", action="store_true",
+                    help="also estimate, per scene, how much nonlinearity and absorption "
+                         "matter (docs/effects.md)")
     sc.set_defaults(func=cmd_scenes)
 
     sl = sub.add_parser("studies", help="list the studies, their cases and estimated time",

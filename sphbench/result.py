@@ -12,6 +12,9 @@ A run directory holds:
   diagnostics.csv     t and the method's health / conservation quantities
   scene.json          the scene file's path and its full table, as run (written by
                       `sphbench run` and the study runner)
+meta.json also gets, from `sphbench run` and the study runner, "effects": the effects the scene
+declares ([physics]), those the method simulates, those a study switched off, and the
+estimates of how much each matters (sphbench.methods.effects_record, docs/effects.md).
 
 Every file is written atomically (temporary file, then rename); snapshots are written as they
 are produced, so a run stopped by a guard keeps what it had finished. `ensure_saved` and
@@ -200,6 +203,17 @@ def read_meta(directory):
         return json.loads((Path(directory) / "meta.json").read_text())
     except (OSError, ValueError):
         return None
+
+
+def add_to_meta(directory, key, value):
+    """Set meta.json's `key` in a run directory (if it has a meta.json): what the run path
+    knows beside the method, e.g. the effects (sphbench.methods.effects_record)."""
+    meta = read_meta(directory)
+    if meta is None:
+        return
+    meta[key] = value
+    atomic_write_text(Path(directory) / "meta.json",
+                      json.dumps(meta, indent=2, default=json_default))
 
 
 def ensure_saved(out_dir, result):

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import effects as effect_estimates
 from .errors import ConfigError, SceneWarning
 from .physics import Physics, read_physics
 from .toml_tables import Table, read_toml
@@ -180,6 +181,10 @@ class Scene:
     raw: dict = field(default_factory=dict, compare=False, repr=False)
     media: tuple = ()          # Region, ... ([[media]]); [medium] fills the rest
     physics: Physics = Physics()   # declared effects ([physics]; sphbench.physics)
+    # effects a study series switched off on purpose (its scene_set writes
+    # "physics.nonlinear" = false or "physics.absorption" = {}): recorded in meta.json and the
+    # report, not warned about
+    effects_off: tuple = ()
 
     @property
     def length(self):
@@ -257,7 +262,9 @@ def load_scene(path):
     return scene_from_dict(read_toml(path, "scene file"), str(path))
 
 
-def scene_from_dict(data, source="<scene>"):
+def scene_from_dict(data, source="<scene>", effects_off=()):
+    """A validated Scene from its table. effects_off: the effects a study series' scene_set
+    switched off on purpose (sphbench.study.load), recorded and not warned about."""
     root = Table(data, source)
     head = root.table("scene")
     name = head.string("name")
@@ -379,7 +386,8 @@ def scene_from_dict(data, source="<scene>"):
                   medium=medium, initial=Initial(profile, params), walls=walls,
                   pistons=tuple(pistons), t_end=t_end, snapshots=snaps, probes=probes,
                   lines=tuple(lines), source=source, raw=data, media=media,
-                  physics=physics)
+                  physics=physics,
+                  effects_off=tuple(effects_off))
     _check_physics(scene, ini)
     return scene
 
@@ -410,9 +418,11 @@ def _check_physics(scene, ini):
                               f"into the domain by time.end = {scene.t_end:g} s, across its "
                               f"whole length {scene.length[a]:.4g} m: lower v0 or time.end")
     # Warnings only after every refusal, so a refused scene gives one message.
+    supersonic = False
     for i, pst in enumerate(scene.pistons):
         mach = abs(pst.v0) / scene.medium.c
         if mach >= 1.0:
+            supersonic = True
             warnings.warn(SceneWarning(
                 f"{scene.source}: key 'sources[{i}].v0' = {pst.v0:g}: piston Mach number "
                 f"|v0| / c = {mach:.3g} >= 1 (c = {scene.medium.c:.4g} m/s); the piston outruns "
@@ -426,6 +436,15 @@ def _check_physics(scene, ini):
             f"times of the domain (L / c = {transit:.3g} s; more than {MAX_TRANSITS:g} is "
             "suspicious): an explicit method takes about as many steps per transit as "
             "there are cells across the domain"), stacklevel=3)
+    if not (supersonic or scene.physics.nonlinear or "nonlinear" in scene.effects_off):
+        est = effect_estimates.nonlinear(scene)      # (a supersonic piston is warned about above)
+        tol = effect_estimates.TOLERANCE
+        if est.size > tol:
+            warnings.warn(SceneWarning(
+                f"{scene.source}: key 'physics.nonlinear' = false (or absent): estimated "
+                f"nonlinear error {est.size:.3g} > {tol:g} (acoustic Mach number "
+                f"{est.numbers['mach']:.3g}; {est.note}); declare [physics] nonlinear = true "
+                "if the scene is meant nonlinear (docs/effects.md)"), stacklevel=3)
 
 
 def _max_inward_travel(piston, t_end):

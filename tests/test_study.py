@@ -408,8 +408,10 @@ def test_analysis_module_metrics_and_report(tmp_path, monkeypatch):
     assert set(seen["results"]) == set(table["key"]) and seen["study"].name == "demo"
     assert (seen["out_dir"] / "results.csv").is_file()        # written before report()
     text = (tmp_path / "reports" / "demo" / "report.md").read_text()
-    # the analysis' text under the runner's provenance header (an HTML comment)
-    assert provenance.strip_report_header(text) == "custom\n"
+    # the analysis' text under the runner's provenance header (an HTML comment), then the
+    # runner's effects section (docs/effects.md)
+    body = provenance.strip_report_header(text)
+    assert body.startswith("custom\n\n## Effects\n") and "| single " in body
     assert text.startswith(provenance.HEADER_START) and '"executor": "serial"' in text
 
 

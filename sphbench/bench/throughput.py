@@ -95,7 +95,7 @@ def grid_methods_table(sizes=(128, 256), steps=200):
             scene, dx = _grid_box(n, steps, dt)
             st = resolve(name, [("<bench>", {"dx": dx, "dt": dt})])
             mod = methods.get(name)
-            mod.check(scene, st)
+            methods.check(name, scene, st)
             res = mod.run(scene, st)
             cost = res.cost
             rate = cost["steps"] / cost["wall_time_s"]

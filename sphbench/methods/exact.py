@@ -24,6 +24,31 @@ SETTINGS = (
            positive=True, optional=True),
 )
 
+# Declared effects ([physics]) each exact kind's formula covers (docs/effects.md). Every formula
+# sampled here is linear and lossless; a box at rest with no source stays at rest under any
+# effect. SIMULATES is the static answer, `simulates(scene)` the one per kind.
+KIND_EFFECTS = {"piston": (), "standing_mode": (), "box_modal": (), "interface": (),
+                "rest": ("nonlinear", "absorption")}
+KIND_FORMULAS = {
+    "piston": "the linear d'Alembert piston wave (sphbench.exact.piston_shock, the "
+              "Rankine-Hugoniot shock of a step, and exact.simple_wave, a sine before the shock "
+              "forms, are the shock and steepening analyses' references, not sampled here)",
+    "standing_mode": "a linear standing mode", "box_modal": "the linear mode series",
+    "interface": "linear transmission at the interface", "rest": "gas at rest"}
+SIMULATES = ()
+
+
+def simulates(scene):
+    """The declared effects this scene's exact solution covers (ConfigError: it has none)."""
+    return KIND_EFFECTS[exact.kind(scene)]
+
+
+def why_not(scene, effect):
+    """Why the exact solution of this scene leaves `effect` out (the refusal's reason)."""
+    which = exact.kind(scene)
+    lossy = "; no lossy exact solution is implemented" if effect == "absorption" else ""
+    return f"its exact kind {which!r} is {KIND_FORMULAS[which]}{lossy}"
+
 
 DEFAULT_POINTS = {1: 400, 2: 400, 3: 100}   # 400^3 samples would be ~3.6 GB per snapshot
 MIN_PROBE_SAMPLES = 1000

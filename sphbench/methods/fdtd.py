@@ -26,6 +26,10 @@ from .common import (AXES, PERIODIC, UnstableSolveError, WallVelocities, cell_me
                      plan_steps, progress_bar, raise_unstable, sound_speed, steps_to,
                      storage_indices, wall_kinds, whole_cells)
 
+# Declared effects ([physics]) this method simulates (docs/effects.md): none, the MacCormack
+# scheme solves the linearised acoustic equations, lossless.
+SIMULATES = ()
+
 # how a scene is discretised with this method: `sphbench settings --method fdtd`
 SETTINGS = (
     Option("dx", "number", doc="grid spacing [m]", positive=True),

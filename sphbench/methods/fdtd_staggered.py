@@ -35,6 +35,10 @@ from .common import (AXES, PERIODIC, OffGridTimes, UnstableSolveError, WallVeloc
 
 NAME = "fdtd-staggered"
 
+# Declared effects ([physics]) this method simulates (docs/effects.md): none, the staggered
+# leapfrog solves the linearised acoustic equations, lossless.
+SIMULATES = ()
+
 # how a scene is discretised with this method: `sphbench settings --method fdtd-staggered`
 SETTINGS = (
     Option("dx", "number", doc="cell size [m] (pressure on the cell centres, velocity on the "

@@ -24,6 +24,10 @@ from ..settings import Option
 from .common import (AXES, OffGridTimes, line_samples, plan_steps, progress_bar, raise_unstable,
                      sound_speed, whole_cells, grid_estimate)
 
+# Declared effects ([physics]) this method simulates (docs/effects.md): none, run with the
+# linear, lossless medium (no BonA, no alpha_coeff).
+SIMULATES = ()
+
 # how a scene is discretised with this method: `sphbench settings --method kwave`
 SETTINGS = (
     Option("dx", "number", doc="grid spacing [m] (cell-centred grid)", positive=True),

@@ -22,6 +22,10 @@ from ..settings import Option
 from .common import (AXES, UnstableSolveError, line_samples, plan_steps, progress_bar,
                      raise_unstable, sound_speed, whole_cells, grid_estimate, steps_to)
 
+# Declared effects ([physics]) this method simulates (docs/effects.md): none, the linearised
+# acoustic equations, lossless.
+SIMULATES = ()
+
 # how a scene is discretised with this method: `sphbench settings --method pypde`
 UNSTABLE_STEPPERS = {
     "euler": "explicit Euler amplifies every oscillation, |1 + i omega dt| > 1, at any dt",

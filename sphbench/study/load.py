@@ -26,7 +26,10 @@ optional `scale = "linear" | "log"`; range values are rounded to 12 significant 
 1.5e-3 is exactly 0.0015 (and a range of integers stays integer). Several keys give the
 Cartesian product (the last key varies fastest). `scene_set` keys are dotted paths into the
 scene table (`"time.end"`, `"sources.0.v0"`: a number indexes an array of tables); a value
-replaces what is there, and the changed scene is validated like a scene file.
+replaces what is there, and the changed scene is validated like a scene file. A scene_set that
+writes "physics.nonlinear" = false (or "physics.absorption" = {}) switches that effect off on
+purpose, e.g. to run a linear method on a nonlinear scene: the runs record it (meta.json
+"effects", report.md "## Effects"; docs/effects.md).
 
 Settings of a case: the method's schema defaults, then `[defaults.<method>]`, then the series'
 `settings`, then its sweep point (sphbench.settings.resolve); the cache key (sphbench.study.cache)
@@ -203,8 +206,22 @@ def _parse_series(i, item, src, scene, scene_data, scene_path):
     scene_set = dict(_flatten(raw_set))
     if scene_set:
         data = apply_scene_set(scene_data, scene_set, src, f"{prefix}scene_set.")
-        scene = scene_from_dict(data, f"{src} [series '{label}' scene_set, on {scene_path}]")
+        scene = scene_from_dict(data, f"{src} [series '{label}' scene_set, on {scene_path}]",
+                                effects_off=switched_off(scene_set))
     return Series(label, family, method, dict(settings), sweep, scene_set, scene)
+
+
+def switched_off(scene_set):
+    """The effects a series' scene_set switches off on purpose, written out: "physics.nonlinear"
+    = false, "physics.absorption" = {} or "physics.absorption.model" = "none" (a linear method
+    compared on a nonlinear scene, docs/effects.md). The runs record them (Scene.effects_off)."""
+    off = []
+    if scene_set.get("physics.nonlinear") is False:
+        off.append("nonlinear")
+    if (scene_set.get("physics.absorption") == {}
+            or scene_set.get("physics.absorption.model") == "none"):
+        off.append("absorption")
+    return tuple(off)
 
 
 def _sweep_values(spec, src, key):
@@ -284,7 +301,8 @@ def _expand(series, defaults, src):
     """Every series x sweep point -> a resolved, checked Case."""
     points = [(s, dict(zip(s.sweep, combo)))
               for s in series for combo in itertools.product(*s.sweep.values())]
-    modules = {s.method: method_module(s.method) for s in series}
+    for method in dict.fromkeys(s.method for s in series):
+        method_module(method)          # one that cannot be imported: a ConfigError here
     cases = []
     for n, (s, point) in enumerate(points):
         where = f"{src} [series '{s.label}', case {n + 1}/{len(points)}"
@@ -296,18 +314,15 @@ def _expand(series, defaults, src):
         if point:
             layers.append((where, point))
         settings = resolve(s.method, layers)
-        _check(modules[s.method], s.scene, settings, where)
+        _check(s.method, s.scene, settings, where)
         key = cache_key(s.scene.raw, s.method, settings)
         cases.append(Case(s.label, s.method, settings, s.scene, key, point, n, s.family))
     return tuple(cases)
 
 
-def _check(module, scene, settings, where):
-    check = getattr(module, "check", None)
-    if check is None:
-        return
+def _check(method, scene, settings, where):
     try:
-        check(scene, dict(settings))
+        methods.check(method, scene, settings)      # declared effects, then the method's own
     except ConfigError as exc:
         # Re-label with the study file and the case, keep the method's key and allowed values.
         via = f" (reported by {exc.source})" if exc.source not in ("", "<settings>") else ""

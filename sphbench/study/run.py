@@ -29,7 +29,8 @@ import pandas as pd
 from .. import analyses, methods
 from ..errors import ConfigError, UnstableRunError
 from ..report import write_table
-from ..result import ensure_saved, load_result, mark_stopped, mark_unstable, read_meta, write_scene
+from ..result import (add_to_meta, ensure_saved, load_result, mark_stopped, mark_unstable,
+                      read_meta, write_scene)
 from . import claims, kinds
 from . import provenance as provenance_mod
 from .cache import cache_root, commit, discard, key_inputs, load_entry, new_entry
@@ -112,12 +113,14 @@ def _run_claimed(case, root, final, key_record, prov, load):
         except UnstableRunError as exc:
             mark_unstable(tmp, case.method, case.scene, case.settings, str(exc))
             provenance_mod.stamp_run(tmp, prov)
+            add_to_meta(tmp, "effects", methods.effects_record(case.method, case.scene))
             commit(tmp, final, key_record)
             meta = read_meta(final) or {}
             return Outcome("unstable", str(exc), None, dict(meta.get("cost") or {}), ran=True)
         ensure_saved(tmp, result)
         write_scene(tmp, case.scene)
         provenance_mod.stamp_run(tmp, prov)
+        add_to_meta(tmp, "effects", methods.effects_record(case.method, case.scene))
         commit(tmp, final, key_record)
     finally:
         discard(tmp)           # gone after commit; after an error or SIGTERM, nothing stays
@@ -415,6 +418,33 @@ def build_table(study, cases, outcomes, analysis):
     return pd.DataFrame(rows, columns=base + metric_cols + ["key"])
 
 
+def effects_table(study):
+    """One row per series: the effects its scene declares, those its method simulates, those
+    the series switched off (scene_set) and the scene's nonlinear estimate (docs/effects.md)."""
+    from .. import effects
+    rows = []
+    for s in study.series:
+        est = effects.nonlinear(s.scene)
+        rows.append({"series": s.label, "method": s.method, "scene": s.scene.name,
+                     "declared": ", ".join(s.scene.physics.effects) or "none",
+                     "simulated": ", ".join(methods.simulated_effects(s.method, s.scene))
+                     or "none",
+                     "switched_off": ", ".join(s.scene.effects_off) or "",
+                     "nonlinear_estimate": f"{est.size:.3g} ({est.verdict()})"})
+    return pd.DataFrame(rows)
+
+
+def append_effects_section(out_dir, study):
+    """Add '## Effects' (effects_table) at the end of report_dir/report.md."""
+    from ..report import markdown_table, write_text
+    path = Path(out_dir) / "report.md"
+    body = path.read_text() if path.exists() else f"# {study.name}\n"
+    write_text(path, body.rstrip("\n") + "\n\n## Effects\n\n"
+               "Declared in each series' scene ([physics]), simulated by its method, switched "
+               "off by the series on purpose (scene_set), and the estimated relative error of "
+               "linear acoustics (docs/effects.md).\n\n" + markdown_table(effects_table(study)))
+
+
 def _analysis_for(study):
     analysis = analyses.get(study.analysis)
     if study.analysis is not None and not analysis.found:
@@ -456,6 +486,7 @@ def run_study(path, reports_dir="reports", cache_dir=None, progress=True, only=N
     out_dir = report_dir(reports_dir, study.name, only)
     csv_path, _ = write_table(table, out_dir / "results", markdown_drop=("key",))
     analysis.report(study, table, results, out_dir)
+    append_effects_section(out_dir, study)
     provenance_mod.stamp_report(out_dir, plan.provenance)
     table.attrs.update(report_dir=str(out_dir), results_csv=str(csv_path),
                        ran=sum(o.ran for o in outcomes),
