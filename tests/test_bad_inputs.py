@@ -94,6 +94,20 @@ def _pulse(center):
     return edit
 
 
+def _physics(physics):
+    def edit(d):
+        d["physics"] = physics          # dotted keys ("absorption.model") are TOML too
+    return edit
+
+
+def _nonlinear_study(tmp):
+    scene_file(tmp, "nl.toml", _physics({"nonlinear": True}))
+    (tmp / "studies" / "nl.toml").write_text(
+        '[study]\nname = "nl"\nscene = "../scenes/nl.toml"\n[[series]]\nlabel = "a"\n'
+        'method = "fake"\nsettings = { h = 1e-3 }\n')
+    return ["study", "nl", "--cache", "c", "--reports", "r"]
+
+
 def _probes(probes):
     def edit(d):
         d["record"]["probes"] = probes
@@ -171,6 +185,22 @@ CASES = {
         ["sources[0].v0", "move 2 m", "whole length 1 m"]),
     "sine piston crossing the domain": (        # 2 v0 / (2 pi f) = 1.59 m
         _bad_scene(_sine_piston(5000.0, 1000.0)), ["sources[0].v0", "move 1.592 m"]),
+    # declared effects (docs/effects.md): the fake method, like a plug-in without SIMULATES,
+    # simulates none; the tiny scene is gas at rest, which sph and exact describe under any
+    "declared nonlinearity the method does not simulate": (
+        _bad_scene(_physics({"nonlinear": True})),
+        ["bad.toml", "physics.nonlinear", "method 'fake' does not simulate",
+         "methods that can: sph, exact."]),
+    "declared absorption the method does not simulate": (
+        _bad_scene(_physics({"absorption.model": "power_law", "absorption.alpha0": 0.5,
+                             "absorption.y": 1.5})),
+        ["physics.absorption.model", "'power_law'", "methods that can: exact."]),
+    "declared nonlinearity, run --dry-run": (
+        lambda tmp: run_args(scene_file(tmp, "bad.toml", _physics({"nonlinear": True})))[:-3]
+        + ["--dry-run"], ["physics.nonlinear", "does not simulate"]),
+    "study series of a method that does not simulate the scene's nonlinearity": (
+        _nonlinear_study, ["[series 'a', case 1/1]", "physics.nonlinear",
+                           '"physics.nonlinear" = false']),
 }
 
 
@@ -231,6 +261,8 @@ def test_bench_max_particles_must_be_positive(capsys):
                       "outside linear acoustics"]),
     (_end(100.0), ["time.end", f"{100.0 * C_TINY:.3g} sound transit times",
                    f"more than {MAX_TRANSITS:g}"]),
+    (_piston(10.0), ["physics.nonlinear", "estimated nonlinear error "    # beta M / 2
+                     f"{0.6 * 10.0 / C_TINY:.3g} > 0.01", "declare [physics] nonlinear = true"]),
 ])
 def test_suspicious_scene_is_warned_about_with_its_number(edit, fragments, tmp_path, capsys):
     assert sphbench(*run_args(scene_file(tmp_path, "odd.toml", edit))) == 0
@@ -475,3 +507,12 @@ def test_bad_run_dir_or_output_for_plot_and_export_is_one_error(name, tmp_path, 
     for text in fragments:
         assert text in err
     assert {p for p in tmp_path.rglob("*")} == before          # nothing written
+
+
+def test_dry_run_of_a_benchmark_study_runs_nothing(tmp_path, capsys, monkeypatch):
+    """A benchmark study (studies/scaling.toml) times itself: --dry-run used to run it all and
+    rewrite its report; now it says so and runs nothing."""
+    from sphbench.study import run
+    monkeypatch.setattr(run, "run_study", lambda *a, **k: pytest.fail("the benchmark ran"))
+    assert sphbench("study", "scaling", "--dry-run", "--reports", "r", "--cache", "c") == 0
+    assert "benchmark study" in capsys.readouterr().out and not (tmp_path / "r").exists()
