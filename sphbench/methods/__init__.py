@@ -65,6 +65,8 @@ def _able(effect, scene):
 def refuse_unsimulated(name, scene):
     """ConfigError naming the scene file, the key and the methods that can, for the first
     declared effect method `name` does not simulate."""
+    if not scene.physics.effects:
+        return
     have = simulated_effects(name, scene)
     for effect in scene.physics.effects:
         if effect in have:
