@@ -11,6 +11,7 @@ import tomllib
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import fake_method as fake
@@ -41,14 +42,14 @@ def _refusal(method, scene):
 # ------------------------------------------------------------------------ refusals
 
 
-@pytest.mark.parametrize("method", LINEAR_ONLY + ("exact",))
+@pytest.mark.parametrize("method", LINEAR_ONLY)
 def test_nonlinear_scene_is_refused_by_every_linear_method(method):
     scene = load_scene(SCENES / "piston-shock-20.toml")
     err = _refusal(method, scene)
     assert err.source.endswith("piston-shock-20.toml") and err.key == "physics.nonlinear"
     assert err.value is True
     assert f"method {method!r} does not simulate" in err.allowed
-    assert "methods that can: sph." in err.allowed          # exact's piston kind is linear
+    assert "methods that can: sph, exact." in err.allowed       # exact: Rankine-Hugoniot
     assert '"physics.nonlinear" = false' in err.allowed
 
 
@@ -74,7 +75,7 @@ def test_plugin_without_simulates_simulates_nothing_declared(monkeypatch):
 
 
 @pytest.mark.parametrize("name, kind", [
-    ("piston-1d", "piston"), ("standing-mode-1d", "standing_mode"), ("pulse-2d", "box_modal"),
+    ("standing-mode-1d", "standing_mode"), ("pulse-2d", "box_modal"),
     ("two-media-z2", "interface")])
 @pytest.mark.parametrize("physics, key", [
     ({"nonlinear": True}, "physics.nonlinear"),
@@ -83,6 +84,74 @@ def test_exact_refuses_effects_its_kind_leaves_out(name, kind, physics, key):
     err = _refusal("exact", _with_physics(name, physics))
     assert err.key == key and f"its exact kind {kind!r} is " in err.allowed
     assert ("no lossy exact solution" in err.allowed) == (key != "physics.nonlinear")
+
+
+@pytest.mark.parametrize("name, edit, reason", [
+    ("piston-sine-1d", {}, "the simple wave holds until its shock forms at t = 0.00274586 s, "
+                           "before time.end = 0.003 s"),
+    ("suction-2d", {}, "a withdrawing step (sources[0].v0 = -10) makes a centred rarefaction"),
+    ("piston-shock-20", {"end": 3e-4}, "the shock (S = 388.818 m/s) reaches the far wall at "
+                                       "t = 0.00025719 s"),
+    ("piston-1d", {"absorption": True}, "no lossy exact solution")])
+def test_exact_piston_refuses_where_no_large_amplitude_solution_holds(name, edit, reason):
+    data = tomllib.loads((SCENES / f"{name}.toml").read_text())
+    if "end" in edit:
+        data["time"]["end"], data["record"]["snapshots"] = edit["end"], [edit["end"]]
+    if "absorption" in edit:
+        data["physics"] = {"nonlinear": True, "absorption": THERMOVISCOUS}
+    err = _refusal("exact", scene_from_dict(data, f"{name}.toml"))
+    assert reason in err.allowed and err.key.startswith("physics.")
+
+
+def test_exact_samples_the_rankine_hugoniot_shock_of_a_nonlinear_step_piston(tmp_path):
+    """piston-shock-20 declared nonlinear: plateau p2 - p0 = 7776.365 Pa (linear 7533) up to
+    the shock at S t, gas speed v0 behind it, nan behind the piston face; undeclared, the
+    same scene samples the linear d'Alembert plateau rho0 c v0."""
+    from sphbench.methods import exact as exact_method
+    scene = load_scene(SCENES / "piston-shock-20.toml")
+    S, p2, _, _ = piston_shock(scene)
+    res = exact_method.run(scene, {"spacing": None, "c": None})
+    assert res.meta["large_amplitude"] == "shock"
+    snap = res.snapshot_at(1.7e-4)
+    x, p, v = snap.x[:, 0], snap.p, snap.v[:, 0]
+    behind, gas = x < 20.0 * 1.7e-4, x >= 20.0 * 1.7e-4
+    assert np.isnan(p[behind]).all() and behind.sum() == 14        # 3.4 mm of 0.25 mm cells
+    plateau = gas & (x < S * 1.7e-4)
+    assert p[plateau] == pytest.approx(p2 - scene.medium.p0, rel=1e-14)
+    assert p2 - scene.medium.p0 == pytest.approx(7776.365, abs=1e-3)
+    assert (v[plateau] == 20.0).all() and (p[x > S * 1.7e-4] == 0).all()
+    assert res.probes["p1"].iloc[-1] == pytest.approx(p2 - scene.medium.p0, rel=1e-14)
+    with pytest.raises(ConfigError, match="exact.c"):
+        exact_method.check(scene, {"spacing": None, "c": 340.0})
+    data = tomllib.loads((SCENES / "piston-shock-20.toml").read_text())
+    del data["physics"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SceneWarning)
+        linear = scene_from_dict(data, "linear.toml")
+    assert methods.simulated_effects("exact", linear) == ()
+    snap = exact_method.run(linear, {"spacing": None, "c": None}).snapshot_at(1.7e-4)
+    lin_plateau = (snap.x[:, 0] > 0.005) & (snap.x[:, 0] < 0.06)
+    assert snap.p[lin_plateau] == pytest.approx(linear.medium.impedance * 20.0, rel=1e-12)
+
+
+def test_exact_samples_the_simple_wave_before_the_shock_forms():
+    """piston-sine-1d ended at 2.5 ms, before the shock forms at 2.746 ms: the exact method
+    samples sphbench.exact.simple_wave (snapshot and probe)."""
+    from sphbench.exact import simple_wave
+    from sphbench.methods import exact as exact_method
+    data = tomllib.loads((SCENES / "piston-sine-1d.toml").read_text())
+    data["time"]["end"], data["record"]["snapshots"] = 2.5e-3, [2.5e-3]
+    data["record"]["probes"] = [[0.47]]
+    scene = scene_from_dict(data, "sine-2.5ms.toml")
+    assert methods.simulated_effects("exact", scene) == ("nonlinear",)
+    res = exact_method.run(scene, {"spacing": 1.25 / 100, "c": None})
+    assert res.meta["large_amplitude"] == "simple_wave"
+    snap = res.snapshots[-1]
+    ref = simple_wave.pressure(snap.x, 2.5e-3, scene)
+    assert np.nanmax(np.abs(snap.p - ref)) == 0.0 and np.nanmax(np.abs(ref)) > 3000.0
+    t = res.probes["t"].to_numpy()
+    k = len(t) // 2
+    assert res.probes["p0"].iloc[k] == simple_wave.pressure(np.array([[0.47]]), t[k], scene)[0]
 
 
 def test_exact_at_rest_holds_under_every_effect():

@@ -51,7 +51,7 @@ def tube(v0, side="x_lower", length=0.1, t_end=1e-4, history="step"):
         "domain": {"lower": [0.0], "upper": [length]},
         "medium": {"gamma": GAMMA, "rho0": RHO0, "u0": U0},
         "initial": {"profile": "rest"}, "walls": walls, "sources": [src],
-        "time": {"end": t_end}})
+        "time": {"end": t_end}, "physics": {"nonlinear": True}})     # a shock tube
 
 
 # ------------------------------------------------------------------------ exact solution

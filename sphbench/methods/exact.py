@@ -11,6 +11,7 @@ import pandas as pd
 
 from .. import exact
 from ..errors import ConfigError
+from ..exact import large_amplitude
 from ..exact.standing_mode import mode_parameters
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
@@ -24,30 +25,43 @@ SETTINGS = (
            positive=True, optional=True),
 )
 
-# Declared effects ([physics]) each exact kind's formula covers (docs/effects.md). Every formula
-# sampled here is linear and lossless; a box at rest with no source stays at rest under any
-# effect. SIMULATES is the static answer, `simulates(scene)` the one per kind.
-KIND_EFFECTS = {"piston": (), "standing_mode": (), "box_modal": (), "interface": (),
-                "rest": ("nonlinear", "absorption")}
+# Declared effects ([physics]) each exact kind's formula covers (docs/effects.md). The formulas
+# are linear and lossless, but for a piston scene declared nonlinear, where the Rankine-Hugoniot
+# shock of a step or the simple wave of a sine holds over the whole run (exact.large_amplitude),
+# and a box at rest with no source, which stays at rest under any effect. SIMULATES is the
+# static answer, `simulates(scene)` the one per scene.
 KIND_FORMULAS = {
-    "piston": "the linear d'Alembert piston wave (sphbench.exact.piston_shock, the "
-              "Rankine-Hugoniot shock of a step, and exact.simple_wave, a sine before the shock "
-              "forms, are the shock and steepening analyses' references, not sampled here)",
-    "standing_mode": "a linear standing mode", "box_modal": "the linear mode series",
-    "interface": "linear transmission at the interface", "rest": "gas at rest"}
+    "piston": "the linear d'Alembert piston wave", "standing_mode": "a linear standing mode",
+    "box_modal": "the linear mode series", "interface": "linear transmission at the interface",
+    "rest": "gas at rest"}
 SIMULATES = ()
+
+
+def _large_amplitude(scene):
+    """True when this run samples exact.large_amplitude (a piston scene declared nonlinear
+    whose shock or simple-wave solution holds until time.end)."""
+    return (scene.physics.nonlinear and exact.kind(scene) == "piston"
+            and large_amplitude.holds(scene)[0] is not None)
 
 
 def simulates(scene):
     """The declared effects this scene's exact solution covers (ConfigError: it has none)."""
-    return KIND_EFFECTS[exact.kind(scene)]
+    which = exact.kind(scene)
+    if which == "rest":
+        return ("nonlinear", "absorption")
+    return ("nonlinear",) if _large_amplitude(scene) else ()
 
 
 def why_not(scene, effect):
     """Why the exact solution of this scene leaves `effect` out (the refusal's reason)."""
     which = exact.kind(scene)
-    lossy = "; no lossy exact solution is implemented" if effect == "absorption" else ""
-    return f"its exact kind {which!r} is {KIND_FORMULAS[which]}{lossy}"
+    if effect == "absorption":
+        return f"its exact kind {which!r} is {KIND_FORMULAS[which]}; no lossy exact solution " \
+               "is implemented"
+    if which == "piston":
+        reason = large_amplitude.holds(scene)[1]
+        return f"its linear piston wave only: no large-amplitude solution here ({reason})"
+    return f"its exact kind {which!r} is {KIND_FORMULAS[which]}"
 
 
 DEFAULT_POINTS = {1: 400, 2: 400, 3: 100}   # 400^3 samples would be ~3.6 GB per snapshot
@@ -60,6 +74,10 @@ def check(scene, settings):
     if exact.kind(scene) == "interface" and settings.get("c") is not None:
         raise ConfigError(scene.source, "exact.c", settings["c"], "a wave-speed override is "
                           "not allowed with [[media]]: each medium has its own speed")
+    if _large_amplitude(scene) and settings.get("c") is not None:
+        raise ConfigError(scene.source, "exact.c", settings["c"], "a wave-speed override is "
+                          "not allowed with a nonlinear piston scene: the shock and the simple "
+                          "wave move at the speeds the medium's state gives")
 
 
 def grid_counts(scene, spacing=None):
@@ -100,9 +118,23 @@ def probe_times(scene, c=None):
     return np.linspace(0.0, scene.t_end, min(n, 1_000_000))
 
 
+def _fields(scene, c):
+    """(pressure(x, t), velocity(x, t)) this run samples: the large-amplitude piston solution
+    for a nonlinear piston scene, else exact's linear ones."""
+    if _large_amplitude(scene):
+        return (lambda x, t: large_amplitude.pressure(scene, x, t),
+                lambda x, t: large_amplitude.velocity(scene, x, t))
+    return (lambda x, t: exact.pressure(scene, x, t, c),
+            lambda x, t: exact.velocity(scene, x, t, c))
+
+
 def _probe_table(scene, c):
     t = probe_times(scene, c)
     cols = {"t": t}
+    if _large_amplitude(scene):
+        cols.update({f"p{k}": large_amplitude.pressure_history(scene, pt, t)
+                     for k, pt in enumerate(scene.probes)})
+        return pd.DataFrame(cols)
     if scene.probes and exact.kind(scene) == "box_modal":     # all probes in one product
         hist = exact.modal_solution(scene, c).pressure_history(np.asarray(scene.probes), t)
         cols.update({f"p{k}": hist[:, k] for k in range(len(scene.probes))})
@@ -125,18 +157,21 @@ def run(scene, settings, out_dir=None, progress=False):
     if exact.kind(scene) == "box_modal":
         sol = exact.modal_solution(scene, c)
         meta["modal"] = sol.describe()
+    if _large_amplitude(scene):
+        meta["large_amplitude"] = large_amplitude.holds(scene)[0]
     result = Result(method="exact", scene=scene.name, settings=dict(settings), meta=meta)
+    pressure, velocity = _fields(scene, c)
     for t in scene.snapshots:
         extra = {}
         for k, line in enumerate(scene.lines):
             pts = line.points()
             extra[f"line{k}_x"] = pts
-            extra[f"line{k}_p"] = exact.pressure(scene, pts, t, c)
+            extra[f"line{k}_p"] = pressure(pts, t)
         if sol is not None:           # tensor-grid evaluation: one matrix product per axis
             p_t = sol.pressure_grid(axes, t).reshape(-1)
             v_t = sol.velocity_grid(axes, t).reshape(-1, scene.dim)
         else:
-            p_t, v_t = exact.pressure(scene, x, t, c), exact.velocity(scene, x, t, c)
+            p_t, v_t = pressure(x, t), velocity(x, t)
         snap = Snapshot(t, x, p_t, v_t, extra)
         result.snapshots.append(snap)
         writer.snapshot(snap)
