@@ -13,6 +13,11 @@ from sphbench.methods import exact as exact_method
 from sphbench.result import load_result
 from sphbench.scene import load_scene, scene_from_dict
 
+# The hand-made scenes below use a slow gas (c about 1 m/s) so the numbers stay simple; they are
+# linear-acoustics checks of the formulas, not physical scenes, and the nonlinearity estimate
+# rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 ROOT = Path(__file__).resolve().parents[1]
 PISTON_TOML = ROOT / "studies" / "scenes" / "piston-1d.toml"
 V0 = 2.0e-3
