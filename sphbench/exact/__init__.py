@@ -2,8 +2,9 @@
 
 `kind(scene)` says which solution a scene has; `pressure`, `velocity`, `pressure_history` and
 `energy` dispatch to it. Each solution is one module here: `piston` (linear piston),
-`standing_mode`, `modal` (mode series of a pulse in a rigid/periodic box), `two_media` (a
-plane pulse crossing into a second medium), and the large-amplitude theory `piston_shock`
+`standing_mode`, `decaying_mode` (a standing mode in a thermoviscous gas), `modal` (mode
+series of a pulse in a rigid/periodic box), `two_media` (a plane pulse crossing into a second
+medium), and the large-amplitude theory `piston_shock`
 (Rankine-Hugoniot) and `simple_wave` (before the shock forms). The cases, their formulas and
 where each holds: docs/exact-solutions.md. Nothing here imports a method or an analysis.
 """
@@ -14,6 +15,8 @@ import numpy as np
 from ..errors import ConfigError
 from . import modal, two_media
 from .common import as_points, wave_speed
+from .decaying_mode import (decaying_mode_energy, decaying_mode_pressure,
+                            decaying_mode_pressure_history, decaying_mode_velocity)
 from .kinds import kind
 from .piston import piston_pressure, piston_pressure_history, piston_velocity
 from .standing_mode import (standing_mode_energy, standing_mode_pressure,
@@ -50,6 +53,8 @@ def pressure(scene, x, t, c=None):
         return piston_pressure(x, t, scene, c)
     if which == "standing_mode":
         return standing_mode_pressure(x, t, scene, c)
+    if which == "decaying_mode":
+        return decaying_mode_pressure(x, t, scene, c)
     if which == "box_modal":
         return modal_solution(scene, c).pressure(as_points(x, scene), t)
     return np.zeros(len(as_points(x, scene)))
@@ -64,6 +69,8 @@ def velocity(scene, x, t, c=None):
         return piston_velocity(x, t, scene, c)
     if which == "standing_mode":
         return standing_mode_velocity(x, t, scene, c)
+    if which == "decaying_mode":
+        return decaying_mode_velocity(x, t, scene, c)
     if which == "box_modal":
         return modal_solution(scene, c).velocity(as_points(x, scene), t)
     return np.zeros(as_points(x, scene).shape)
@@ -87,6 +94,8 @@ def energy(scene, t, c=None):
         return modal_solution(scene, c).energy(t)
     if which == "standing_mode":
         return standing_mode_energy(scene, c)
+    if which == "decaying_mode":
+        return decaying_mode_energy(scene, t, c)
     return 0.0
 
 
@@ -100,6 +109,8 @@ def pressure_history(scene, point, times, c=None):
         return piston_pressure_history(point, times, scene, c)
     if which == "standing_mode":
         return standing_mode_pressure_history(point, times, scene, c)
+    if which == "decaying_mode":
+        return decaying_mode_pressure_history(point, times, scene, c)
     if which == "box_modal":
         pts = np.asarray(point, dtype=float).reshape(1, scene.dim)
         return modal_solution(scene, c).pressure_history(pts, times)[:, 0]

@@ -11,10 +11,21 @@ def _fail(scene, key, value, why):
 
 
 def kind(scene):
-    """'piston', 'standing_mode', 'box_modal', 'rest' or 'interface' (a plane pulse crossing
+    """'piston', 'standing_mode', 'decaying_mode' (a standing mode in a thermoviscous gas:
+    `sphbench.exact.decaying_mode`), 'box_modal', 'rest' or 'interface' (a plane pulse crossing
     into one [[media]] box: `sphbench.exact.two_media`); ConfigError if there is no exact
     solution for this scene."""
     prof = scene.initial.profile
+    absorption = scene.physics.absorption
+    if absorption is not None:
+        # the lossless solutions below would silently ignore the declared losses
+        if prof != "standing_mode" or scene.media or scene.pistons:
+            _fail(scene, "physics.absorption", absorption.model,
+                  "absorption with this scene (supported: profile = 'standing_mode' in one "
+                  "medium without pistons)")
+        if absorption.model != "thermoviscous":
+            _fail(scene, "physics.absorption.model", absorption.model,
+                  "power-law absorption (supported: model = 'thermoviscous')")
     if scene.media:
         two_media.geometry(scene)        # ConfigError naming the key that rules it out
         return "interface"
@@ -44,7 +55,7 @@ def kind(scene):
             _fail(scene, "initial.profile", prof,
                   f"a standing mode with mode[{a}] = {mode[a]} between {lo!r} and {hi!r} walls "
                   "(each axis needs rigid walls, or periodic walls and an even mode number)")
-        return "standing_mode"
+        return "standing_mode" if absorption is None else "decaying_mode"
     if prof in ("gaussian_velocity", "gaussian_pressure"):
         for side, wall in scene.walls.items():
             if wall not in ("rigid", "periodic"):
