@@ -246,3 +246,28 @@ def growth_rate(t, values):
     if ok.sum() < 2:
         return np.nan
     return float(np.polyfit(t[ok], values[ok], 1)[0])
+
+
+# ---------------------------------------------------------------- decaying oscillation
+def damped_oscillation_fit(t, y, rate, omega):
+    """Least-squares fit of y(t) = exp(-b t) (a cos(w t) + s sin(w t)) + d: (b, w, a, s, d),
+    from the first guesses (rate, omega) (e.g. the exact mode's). For each (b, w) the linear
+    amplitudes (a, s, d) are solved for exactly, so only b and w are iterated on. The offset d
+    takes up a run's slow drift of the mean pressure (e.g. an entropy mode)."""
+    from scipy.optimize import least_squares
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+
+    def basis(b, w):
+        e = np.exp(-b * t)
+        return np.stack([e * np.cos(w * t), e * np.sin(w * t), np.ones_like(t)], axis=1)
+
+    def residual(q):
+        m = basis(q[0] * rate, q[1] * omega)
+        return m @ np.linalg.lstsq(m, y, rcond=None)[0] - y
+
+    q = least_squares(residual, [1.0, 1.0], x_scale=[1.0, 1e-3], xtol=1e-14, ftol=1e-14,
+                      gtol=1e-14).x
+    b, w = q[0] * rate, q[1] * omega
+    a, s, d = np.linalg.lstsq(basis(b, w), y, rcond=None)[0]
+    return float(b), float(w), float(a), float(s), float(d)

@@ -27,6 +27,11 @@ SETTINGS = (
     Option("alpha", "number", 0.0, "Monaghan artificial viscosity alpha", nonneg=True),
     Option("beta", "number", 0.0, "Monaghan artificial viscosity beta", nonneg=True),
     Option("eta2", "number", 0.01, "eta^2 / h^2 in the viscosity denominator", positive=True),
+    Option("physical_eta2", "number", 0.01, "eta^2 / h^2 in the denominator r^2 + eta^2 h^2 "
+           "of the physical viscosity and heat conduction of a thermoviscous [physics] "
+           "absorption (Morris et al. 1997: 0.01; a guard against r -> 0 that lowers the "
+           "long-wave viscous rate at h/s = 2 by 1.8 %, 1e-6 by < 0.1 %; "
+           "docs/sph-equations.md)", positive=True),
     Option("background_pressure", "bool", False,
            "subtract p0 in the momentum equation (p - p0)"),
     Option("artificial_stress", "number", 0.0, "Monaghan's (2000) artificial stress eps "

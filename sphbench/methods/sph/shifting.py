@@ -37,7 +37,8 @@ def gradients(sysm, x, vol, fields, t):
     zero = np.zeros_like(x)
     kw = dict(p0=0.0, gamma=1.0, alpha=0.0, beta=0.0, eta2=sysm.settings["eta2"],
               wpos=wpos, wvel=wvel, plen=sysm.plen, fixed=sysm.fixed,
-              stress=sysm.stress)
+              stress=sysm.stress,
+              temperature=ones if sysm.terms.heat_conduction else None)   # zero v: no viscosity
     _, half, _, _ = sysm.plist.rates(x, zero, ones, 0.5 * ones, vol, **kw)
     out = [-half]
     for f in fields:

@@ -24,7 +24,7 @@ from .pairs.pair_list import PairList, pair_rates
 from .pairs.pair_loop import PARALLEL_MIN, make_pair_loop
 from .particles import FIXED, FLUID, lattice_counts
 from .relax import check as check_relax, relaxed_particles
-from . import shifting
+from . import shifting, thermoviscous
 from .shepard import sample_candidates, shepard_sample
 from .terms import select_terms
 
@@ -33,7 +33,8 @@ H_OVER_S_MAX = 8.0
 MIN_SUPPORT_OVER_S = 1.5   # the kernel must reach past the nearest lattice neighbours
 
 
-def stability_limit(scene, settings):
+def acoustic_limit(scene, settings):
+    """CFL h / (c + v_max)."""
     h = settings["h"]
     vmax = max([abs(p.v0) for p in scene.pistons] + [0.0])
     if scene.initial.profile == "gaussian_velocity":
@@ -42,6 +43,15 @@ def stability_limit(scene, settings):
         vmax = max(vmax, abs(scene.initial.params["amplitude"])
                    / min(m.impedance for m in scene.all_media))
     return CFL * h / (scene.c_max + vmax)      # c_max: the fastest of the [[media]]
+
+
+def stability_limit(scene, settings):
+    """The acoustic limit, and with a thermoviscous [physics] absorption Morris's viscous and
+    conduction limits 0.125 h^2 / diffusivity (`thermoviscous.dt_limit`)."""
+    limit = acoustic_limit(scene, settings)
+    if scene.physics.absorption is not None:
+        limit = min(limit, thermoviscous.dt_limit(scene, settings["h"]))
+    return limit
 
 
 def check(scene, settings):
@@ -59,7 +69,10 @@ def check(scene, settings):
     dt = settings["dt"]
     if dt is not None and dt > limit * (1 + 1e-12):
         raise ConfigError(src, "sph.dt", dt, f"must be <= the stability limit {limit:.4g} s "
-                          f"({CFL} h / (c + v_max), h = {h}, c = {scene.c_max:.5g} m/s)")
+                          f"({CFL} h / (c + v_max), h = {h}, c = {scene.c_max:.5g} m/s"
+                          + (f"; and {thermoviscous.MORRIS_DT} h^2 / diffusivity of the "
+                             "[physics] absorption" if scene.physics.absorption is not None
+                             else "") + ")")
     radius = support(kern) * h
     for a, L in enumerate(scene.length):
         if scene.wall(a, "lower") == "periodic" and L < 2 * radius:
@@ -101,6 +114,7 @@ def check(scene, settings):
         check_relax(scene, settings)
     if settings.get("shift_coefficient", 0.0) > 0:
         shifting.check(scene, settings)
+    thermoviscous.check(scene, settings)
     treatment(scene, settings).validate()
 
 
@@ -149,6 +163,10 @@ class ParticleSystem:
         self.sample_m = self.wall.sample_mass(self.parts.m)
         self.stress = (settings.get("artificial_stress", 0.0),
                        settings.get("artificial_stress_n", 4.0), settings["spacing"])
+        self.physical = thermoviscous.pair_coefficients(scene, settings)
+        self.inv_cv = (1.0 / thermoviscous.heat_capacity_cv(scene.physics.absorption,
+                                                             scene.medium)
+                       if self.terms.heat_conduction else 0.0)
 
     # ------------------------------------------------------------------ evaluation
     def pressure(self, rho, u):
@@ -170,7 +188,8 @@ class ParticleSystem:
         drho, acc, du, pairs = self.plist.rates(
             x, v, rho, p, m, p0=self.p0, gamma=self.gamma, alpha=st["alpha"],
             beta=st["beta"], eta2=st["eta2"], wpos=wpos, wvel=wvel, plen=self.plen,
-            fixed=self.fixed, part=part, stress=self.stress)
+            fixed=self.fixed, part=part, stress=self.stress, physical=self.physical,
+            temperature=u * self.inv_cv if self.terms.heat_conduction else None)
         self.pairs += pairs
         if self.fixed_idx.size:
             acc[self.fixed_idx] = 0.0
@@ -348,7 +367,9 @@ def warmup(scene, settings, n_particles=0):
     phys = dict(p0=scene.medium.p0, gamma=scene.medium.gamma, alpha=settings["alpha"],
                 beta=settings["beta"], eta2=settings["eta2"],
                 stress=(settings.get("artificial_stress", 0.0),
-                        settings.get("artificial_stress_n", 4.0), sm.h))
+                        settings.get("artificial_stress_n", 4.0), sm.h),
+                physical=thermoviscous.pair_coefficients(scene, settings),
+                temperature=np.ones(len(X)) if terms.heat_conduction else None)
     for par in (False, True) if n_particles >= PARALLEL_MIN else (False,):
         pair_rates(loop, X, V, ones, ones * scene.medium.p0, ones * 1e-3, len(x),
                    smoothing=sm, parallel=par, **phys)

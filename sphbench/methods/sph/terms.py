@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 from .boundary import treatment
 from .kernels import kernel_id
+from .thermoviscous import has_conduction, has_viscosity
 
 # always on: d rho / dt from the velocity divergence, the symmetrized pressure gradient, d u / dt
 # from p / rho^2 and the divergence
@@ -27,6 +28,8 @@ class Terms:
     gradient_correction: bool = False   # corrected kernel gradients (L_i + L_j) / 2 grad W
     artificial_stress: bool = False     # Monaghan's (R_i + R_j) f_ij^n against tension
     multiphase: bool = False            # number-density continuity, momentum, energy
+    physical_viscosity: bool = False    # the scene's thermoviscous mu, mu_B, and their heating
+    heat_conduction: bool = False       # the scene's thermal conductivity kappa
     # the wall treatment (boundary.base.WallTreatment); not part of equality: the compiled
     # pair sums do not depend on it
     wall: object = field(default=None, compare=False)
@@ -38,7 +41,7 @@ class Terms:
     def names(self):
         """The active terms, in a fixed order (what the test and the metadata show)."""
         flags = ("artificial_viscosity", "background_pressure", "gradient_correction",
-                 "artificial_stress", "multiphase")
+                 "artificial_stress", "multiphase", "physical_viscosity", "heat_conduction")
         walls = self.wall.term_names() if self.wall is not None else ()
         return (ALWAYS + tuple(f for f in flags if getattr(self, f)) + walls
                 + tuple(f for f in ("periodic", "moving_wall") if getattr(self, f)))
@@ -54,6 +57,8 @@ def select_terms(scene, settings):
         gradient_correction=settings["gradient_correction"],
         artificial_stress=settings.get("artificial_stress", 0.0) > 0,
         multiphase=settings.get("formulation", "standard") == "multiphase",
+        physical_viscosity=has_viscosity(scene),
+        heat_conduction=has_conduction(scene),
         wall=treatment(scene, settings),
         periodic="periodic" in walls,
         moving_wall=bool(scene.pistons),

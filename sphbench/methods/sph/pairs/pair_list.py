@@ -48,6 +48,10 @@ def _ghost_corrections(L, rec, lc, src, code, inv, n_active, active):
                 c += 1
 
 
+_NO_TEMPERATURE = np.zeros(1)      # loops without heat conduction read no temperature
+_NO_PHYSICAL = np.zeros(4)         # nor physical viscosity coefficients
+
+
 class PairList:
     """A neighbour list over real particles and ghosts, built once and used until its owner
     rebuilds it, and the pair loop (`pair_loop.PairLoop`) run over it. Pairs within the
@@ -93,7 +97,7 @@ class PairList:
         real = order < n_active
         inv[order[real]] = np.flatnonzero(real)
         self.inv = inv
-        cols = record_columns(dim, k.av, k.bg, k.cg)
+        cols = record_columns(dim, k.av, k.bg, k.cg, k.pv, k.hc)
         self.cols = cols
         self.xs = np.empty((total, dim))
         self.rec = np.empty((total, cols[-1]))
@@ -110,21 +114,27 @@ class PairList:
         return int(self.start[-1])
 
     def rates(self, x, v, rho, p, m, *, p0, gamma, alpha, beta, eta2, wpos=None,
-              wvel=None, plen=None, fixed=None, part=0, stress=None):
+              wvel=None, plen=None, fixed=None, part=0, stress=None, physical=None,
+              temperature=None):
         """Rates (drho, acc, du) of the active particles at state (x, v, rho, p, m) of the
         source particles (ghosts made from them by the list's transforms with walls at wpos,
         moving at wvel; periodic lengths plen), and the directed pairs evaluated. `fixed`
         (per source) marks particles whose correction matrix is the identity. part 1: only
         drho and du (acc is zero), part 2: only acc (drho and du are zero). stress: (eps, n,
-        dp) of the artificial stress, for a loop compiled with it (f_ij = W(r_ij) / W(dp))."""
+        dp) of the artificial stress, for a loop compiled with it (f_ij = W(r_ij) / W(dp)).
+        physical: (A, B, 2 kappa, eta^2) of the physical viscosity and heat conduction, temperature
+        (per source) for the latter, for a loop compiled with them."""
         dim, var, k = self.dim, self.var, self.loop
         z = np.zeros((dim, 2))
         wpos = z if wpos is None else wpos
         wvel = z if wvel is None else wvel
         plen = np.zeros(dim) if plen is None else plen
         gather, scatter = record_io(var.par)
+        if k.hc and temperature is None:
+            raise ValueError("a loop with heat conduction needs the particles' temperature")
+        temp = _NO_TEMPERATURE if temperature is None else np.asarray(temperature, float)
         gather(self.src, self.code, x, v, rho, p, m, wpos, wvel, plen, float(p0),
-               float(gamma), self.cols, self.xs, self.rec, self.vol)
+               float(gamma), self.cols, self.xs, self.rec, self.vol, temp)
         sm = self.smoothing
         h, kappa, sig = sm.h, sm.kappa, sm.sigma
         if k.cg:
@@ -142,9 +152,10 @@ class PairList:
         if k.ast:
             eps, n_exp, dp = stress
             st[:] = eps, n_exp, 1.0 / shape_f(sm.kid, dp / h, dim)
+        ph = _NO_PHYSICAL if physical is None else np.asarray(physical, float)
         sums = (var.rates, var.continuity, var.momentum)[part]
         sums(self.xs, self.rec, self.active, self.start, self.nbr, self.cell_start,
-               self.slabs, self.visit, h, kappa, sig, alpha, beta, eta2, st, self.out,
+               self.slabs, self.visit, h, kappa, sig, alpha, beta, eta2, st, ph, self.out,
                self.npairs)
         drho, acc, du = scatter(self.order, self.n_active, self.out)
         return drho, acc, du, int(self.npairs.sum())
@@ -155,7 +166,7 @@ class PairList:
 
 
 def pair_rates(loop, x, v, rho, p, m, n_active, *, smoothing, p0, gamma, alpha, beta, eta2,
-               parallel=None, fixed=None, stress=None):
+               parallel=None, fixed=None, stress=None, physical=None, temperature=None):
     """Rates of the first `n_active` particles; the rest (ghosts) only act as neighbours.
     `loop` is a `make_pair_loop` result, or one of its variants (serial / parallel) to force
     it; `smoothing` a `kernels.Smoothing`.
@@ -169,4 +180,5 @@ def pair_rates(loop, x, v, rho, p, m, n_active, *, smoothing, p0, gamma, alpha, 
     pl = PairList(loop, smoothing, 0.0, parallel).build(x, n_active)
     return pl.rates(x, np.ascontiguousarray(v, dtype=np.float64), np.asarray(rho, float),
                     np.asarray(p, float), np.asarray(m, float), p0=p0, gamma=gamma,
-                    alpha=alpha, beta=beta, eta2=eta2, fixed=fixed, stress=stress)
+                    alpha=alpha, beta=beta, eta2=eta2, fixed=fixed, stress=stress,
+                    physical=physical, temperature=temperature)

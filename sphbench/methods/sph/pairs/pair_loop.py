@@ -152,6 +152,44 @@ def momentum_corrected(pij, e0, e1, e2):
     return pij * e0, pij * e1, pij * e2
 
 
+# Physical viscosity and heat conduction, declared by the scene's [physics] absorption
+# (thermoviscous; docs/sph-equations.md "Physical viscosity and heat conduction"). With
+# F_ij = g_ij r^2 / (r^2 + eta^2 h^2) (Morris et al. 1997: x_ij . grad_i W_ij / (r^2 + eta^2 h^2))
+# the pair force per unit mass product is F_ij / (rho_i rho_j) (A v_ij + B (v_ij . x_ij) x_ij /
+# r^2), whose continuum limit is (mu lap v + (mu / 3 + mu_B) grad div v) / rho for A = 5/3 mu -
+# mu_B, B = (dim + 2) (mu / 3 + mu_B) (Espanol & Revenga 2003 in 3-D; Morris's form is A =
+# 2 mu, B = 0, which lacks the compressible mu / 3 grad div v).
+
+@nb.njit(cache=True, inline="always")
+def physical_viscosity(visc_a, visc_b, g, r2, h2eta, vdotx, dv0, dv1, dv2, d0, d1, d2, rhoi,
+                       rhoj):
+    """The viscous force per unit mass product f_ij, per axis: i gets +m_j f_ij, j gets -m_i
+    f_ij; written as g (A v_ij + B (v_ij . x_ij) x_ij / r^2) / ((r^2 + eta^2 h^2) rho_i rho_j),
+    with the A term's r^2 / r^2 cancelled (exact where r -> 0 is not: both share the eta^2)."""
+    w = g / ((r2 + h2eta) * rhoi * rhoj)
+    ar = visc_a * r2 * w
+    bs = visc_b * vdotx * w
+    return ar * dv0 + bs * d0, ar * dv1 + bs * d1, ar * dv2 + bs * d2
+
+
+@nb.njit(cache=True, inline="always")
+def viscous_heating(f0, f1, f2, dv0, dv1, dv2, mi, mj):
+    """d u / dt from the viscous force: -1/2 m_j f_ij . v_ij to i, -1/2 m_i f_ij . v_ij to j,
+    the kinetic energy m_i m_j f_ij . v_ij the pair's forces remove (f_ij . v_ij <= 0 while
+    A >= 0), so that the total energy is kept."""
+    w = -0.5 * (f0 * dv0 + f1 * dv1 + f2 * dv2)
+    return mj * w, mi * w
+
+
+@nb.njit(cache=True, inline="always")
+def heat_conduction(k2, g, r2, h2eta, ti, tj, rhoi, rhoj, mi, mj):
+    """Cleary & Monaghan (1999): d u_i / dt = sum_j m_j 4 kappa_i kappa_j / (kappa_i + kappa_j)
+    (T_i - T_j) F_ij / (rho_i rho_j), here with one kappa (k2 = 2 kappa); to i and to j (the
+    pair's heat flux, so the sum of m u is kept)."""
+    w = k2 * (ti - tj) * g * r2 / ((r2 + h2eta) * rhoi * rhoj)
+    return mj * w, -mi * w
+
+
 # Multiphase (number-density) formulation, sph.formulation = "multiphase" (Hu & Adams 2006;
 # docs/sph-equations.md): the volume V = m / rho of each particle, not its neighbours' masses,
 # weights a pair, so a light particle beside heavy ones is coupled as in its own medium.
@@ -193,11 +231,11 @@ class PairLoopVariant:
 class PairLoop:
     """Both variants of one configuration; `pick(total)` chooses by particle count."""
 
-    def __init__(self, dim, kid, av, bg, cg, ast=False, mp=False):
+    def __init__(self, dim, kid, av, bg, cg, ast=False, mp=False, pv=False, hc=False):
         self.dim, self.kid, self.av, self.bg, self.cg = dim, kid, av, bg, cg
-        self.ast, self.mp = ast, mp
-        self.serial = _variant(dim, kid, av, bg, cg, False, ast, mp)
-        self.parallel = _variant(dim, kid, av, bg, cg, True, ast, mp)
+        self.ast, self.mp, self.pv, self.hc = ast, mp, pv, hc
+        self.serial = _variant(dim, kid, av, bg, cg, False, ast, mp, pv, hc)
+        self.parallel = _variant(dim, kid, av, bg, cg, True, ast, mp, pv, hc)
         self.serial.family = self.parallel.family = self
 
     def pick(self, total):
@@ -207,18 +245,21 @@ class PairLoop:
 def make_pair_loop(terms):
     """The compiled pair sums for the terms a run uses (`terms.Terms`: dimension, kernel,
     artificial viscosity, background subtraction, gradient correction, artificial stress,
-    multiphase form)."""
+    multiphase form, physical viscosity, heat conduction)."""
     return PairLoop(int(terms.dim), int(terms.kernel_id), bool(terms.artificial_viscosity),
                     bool(terms.background_pressure), bool(terms.gradient_correction),
                     bool(getattr(terms, "artificial_stress", False)),
-                    bool(getattr(terms, "multiphase", False)))
+                    bool(getattr(terms, "multiphase", False)),
+                    bool(getattr(terms, "physical_viscosity", False)),
+                    bool(getattr(terms, "heat_conduction", False)))
 
 
-def _variant(dim, kid, av, bg, cg, par, ast=False, mp=False):
+def _variant(dim, kid, av, bg, cg, par, ast=False, mp=False, pv=False, hc=False):
     moments = _make_moments(dim, kid, par) if cg else None
-    return PairLoopVariant(par, _make_rates(dim, kid, av, bg, cg, par, 0, ast, mp), moments,
-                           _make_rates(dim, kid, av, bg, cg, par, 1, ast, mp),
-                           _make_rates(dim, kid, av, bg, cg, par, 2, ast, mp))
+    return PairLoopVariant(par, _make_rates(dim, kid, av, bg, cg, par, 0, ast, mp, pv, hc),
+                           moments,
+                           _make_rates(dim, kid, av, bg, cg, par, 1, ast, mp, pv, hc),
+                           _make_rates(dim, kid, av, bg, cg, par, 2, ast, mp, pv, hc))
 
 
 def n_moments(dim):
@@ -226,23 +267,29 @@ def n_moments(dim):
     return dim * (dim + 1) // 2
 
 
-def record_columns(dim, av, bg, cg=False):
+def record_columns(dim, av, bg, cg=False, pv=False, hc=False):
     """Column of each per-particle input in the packed record (one row per particle, so the
     physics pass reads one or two cache lines per neighbour): velocity, P_mom, P_energy, mass,
-    sound speed, density, the correction matrix L (symmetric, n_moments entries); absent terms
-    have no column (-1). The last entry is the record width."""
+    sound speed, density, the correction matrix L (symmetric, n_moments entries), temperature;
+    absent terms have no column (-1). The last entry is the record width."""
     pm = dim
     pe = pm + 1 if bg else pm          # without subtraction both pressures are the same column
     m = pe + 1
     nxt = m + 1
-    cs = rho = lc = -1
+    cs = rho = lc = tc = -1
     if av:
         cs, rho = nxt, nxt + 1
         nxt += 2
+    elif pv or hc:                     # physical viscosity and conduction need the density only
+        rho = nxt
+        nxt += 1
     if cg:
         lc = nxt
         nxt += n_moments(dim)
-    return pm, pe, m, cs, rho, lc, nxt
+    if hc:
+        tc = nxt
+        nxt += 1
+    return pm, pe, m, cs, rho, lc, tc, nxt
 
 
 # ---------------------------------------------------------------- record in, rates out
@@ -253,13 +300,14 @@ def record_io(par):
     PAR = bool(par)
 
     @nb.njit(parallel=PAR, cache=True)
-    def gather(src, code, x, v, rho, p, m, wpos, wvel, plen, p0, gamma, cols, xs, rec, vol):
+    def gather(src, code, x, v, rho, p, m, wpos, wvel, plen, p0, gamma, cols, xs, rec, vol,
+               temp):
         """Inputs in list order: positions and velocities (ghosts transformed from their
         sources by their per-axis codes, walls.py), and the packed per-particle record with
         the terms made outside the pair loop (P, the background-subtracted P, sound speed,
-        volume)."""
+        volume; temperature temp, a ghost its source's: adiabatic walls)."""
         parallel_variant = PAR  # noqa: F841  (numba's cache key, see cells._make_scan)
-        pm, pe, mc, cs, rh, lc, width = cols
+        pm, pe, mc, cs, rh, lc, tc, width = cols
         total, dim = xs.shape
         for k in nb.prange(total):
             i = src[k]
@@ -282,9 +330,12 @@ def record_io(par):
             rec[k, mc] = m[i]
             if cs >= 0:
                 rec[k, cs] = sound_speed(gamma, pi, r)
+            if rh >= 0:
                 rec[k, rh] = r
             if lc >= 0:
                 vol[k] = m[i] / r
+            if tc >= 0:
+                rec[k, tc] = temp[i]
 
     @nb.njit(parallel=PAR, cache=True)
     def scatter(order, n_active, out):
@@ -363,18 +414,20 @@ def _make_moments(dim, kid, par):
 
 
 @functools.lru_cache(maxsize=None)
-def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False, mp=False):
+def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False, mp=False, pv=False, hc=False):
     """Compile (or load from numba's cache) one right-hand-side variant. Every argument is
     frozen into the compiled code, so a switched-off term leaves no trace in it. part: 0 all
     rates, 1 continuity and energy only, 2 momentum only (numba compiles a variant on its first
     call, so the split ones cost nothing unless the Verlet integrator asks for them). ast:
     Monaghan's artificial stress, its (eps, n, 1 / shape_f(dp / h)) in the `stress` argument;
-    mp: the multiphase (number-density) continuity, momentum and energy."""
+    mp: the multiphase (number-density) continuity, momentum and energy; pv: the physical
+    viscosity and its heating, hc: heat conduction, their (A, B, 2 kappa, eta^2) in
+    `physical`."""
     DIM, KID, AV, BG, CG, PAR = int(dim), int(kid), bool(av), bool(bg), bool(cg), bool(par)
-    AST, MP = bool(ast), bool(mp)
+    AST, MP, PV, HC = bool(ast), bool(mp), bool(pv), bool(hc)
     PART = int(part)
     CONT, MOM = PART != 2, PART != 1
-    PM, PE, M, CS, RH, LC, _ = record_columns(DIM, AV, BG, CG)
+    PM, PE, M, CS, RH, LC, TC, _ = record_columns(DIM, AV, BG, CG, PV, HC)
     DR, DU, A = 0, 1, 2         # output columns: drho, du, acc[0:DIM]
     # symmetric L entries: (00), (00 01 11), (00 01 02 11 12 22)
     L01 = LC + 1
@@ -384,7 +437,7 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False, mp=False):
     # contract: fused multiply-adds only (rounding differs by an ulp, no reassociation)
     @nb.njit(parallel=PAR, cache=True, fastmath={"contract"})
     def rates(xs, rec, active, start, nbr, cell_start, slabs, visit, h, support, sig, alpha, beta,
-              eta2, stress, out, npairs):
+              eta2, stress, physical, out, npairs):
         """Rates of the particles in cell order (xs positions, rec the packed record of
         record_columns, active: rates wanted) over the pair list (start, nbr) into
         out[:, (drho, du, acc...)]; npairs sums to the directed neighbour pairs within the
@@ -394,6 +447,12 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False, mp=False):
         which = PART  # noqa: F841
         tension = AST  # noqa: F841
         multiphase = MP  # noqa: F841
+        viscous = PV  # noqa: F841
+        conduction = HC  # noqa: F841
+        v_a = physical[0] if PV else 0.0
+        v_b = physical[1] if PV else 0.0
+        k2 = physical[2] if HC else 0.0
+        h2phys = physical[3] * h * h if (PV or HC) else 0.0   # their own eta^2 h^2
         s_eps = stress[0] if AST else 0.0
         s_n = stress[1] if AST else 0.0
         s_inv = stress[2] if AST else 0.0
@@ -424,7 +483,8 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False, mp=False):
                     Pei = rec[i, PE]
                     mi = rec[i, M]
                     csi = rec[i, CS] if AV else 0.0
-                    rhoi = rec[i, RH] if AV else 0.0
+                    rhoi = rec[i, RH] if (AV or PV or HC) else 0.0
+                    ti = rec[i, TC] if HC else 0.0
                     ri = stress_coefficient(s_eps, Pmi) if AST else 0.0
                     li = (rec[i, LC] if CG else 0.0,
                           rec[i, L01] if CG and DIM >= 2 else 0.0,
@@ -476,7 +536,22 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False, mp=False):
                                                    KID, np.sqrt(r2) * inv_h, DIM, s_inv, s_n)
                             pij += rs
                             pe += rs
+                        if PV:
+                            rhoj = rec[j, RH]
+                            fv0, fv1, fv2 = physical_viscosity(v_a, v_b, g, r2, h2phys, vdotx,
+                                                               dv0, dv1, dv2, d0, d1, d2,
+                                                               rhoi, rhoj)
                         if CONT:
+                            if PV:
+                                to_i, to_j = viscous_heating(fv0, fv1, fv2, dv0, dv1, dv2,
+                                                             mi, mj)
+                                de += to_i
+                                out[j, DU] += to_j
+                            if HC:
+                                to_i, to_j = heat_conduction(k2, g, r2, h2phys, ti, rec[j, TC],
+                                                             rhoi, rec[j, RH], mi, mj)
+                                de += to_i
+                                out[j, DU] += to_j
                             if MP:
                                 to_i, to_j = multiphase_continuity(vdotg, mi, mj)
                                 dr += to_i
@@ -495,6 +570,10 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False, mp=False):
                                 f0, f1, f2 = momentum_corrected(pij, e0, e1, e2)
                             else:
                                 f0, f1, f2 = momentum(pij, g, d0, d1, d2)
+                            if PV:           # i gets +m_j f_ij, j gets -m_i f_ij
+                                f0 -= fv0
+                                f1 -= fv1
+                                f2 -= fv2
                             a0 -= mj * f0
                             out[j, A] += mi * f0
                             if DIM >= 2:

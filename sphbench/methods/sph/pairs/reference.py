@@ -71,6 +71,37 @@ def artificial_stress(P_mom, r, *, kernel, h, dim, eps, n, dp):
     return (R[:, None] + R[None, :]) * f**n
 
 
+def physical_viscosity(dx, dv, r, g, rho, *, visc_a, visc_b, eta2, h):
+    """Pair force per unit mass product f_ij = g r^2 / (r^2 + eta^2 h^2) / (rho_i rho_j)
+    (A v_ij + B (v_ij . x_ij) x_ij / r^2) for all pairs, (n, n, dim); zero on the diagonal."""
+    rf = np.where(np.isfinite(r), r, 0.0)
+    r2 = rf ** 2
+    w = g / ((r2 + eta2 * h * h) * rho[:, None] * rho[None, :])
+    vdotx = np.sum(dv * dx, axis=-1)
+    return w[:, :, None] * (visc_a * r2[:, :, None] * dv + visc_b * vdotx[:, :, None] * dx)
+
+
+def viscous_acceleration(m, f):
+    """d v_i / dt += sum_j m_j f_ij."""
+    return np.sum(m[None, :, None] * f, axis=1)
+
+
+def viscous_heating(m, f, dv):
+    """d u_i / dt += -1/2 sum_j m_j f_ij . v_ij."""
+    return -0.5 * np.sum(m[None, :] * np.sum(f * dv, axis=-1), axis=1)
+
+
+def heat_conduction(m, temp, r, g, rho, *, kappa, eta2, h):
+    """d u_i / dt += sum_j m_j 4 kappa_i kappa_j / (kappa_i + kappa_j) (T_i - T_j) F_ij /
+    (rho_i rho_j), F_ij = x_ij . grad_i W_ij / (r^2 + eta^2 h^2), one kappa."""
+    rf = np.where(np.isfinite(r), r, 0.0)
+    r2 = rf ** 2
+    coef = 4 * kappa * kappa / (kappa + kappa)
+    F = g * r2 / (r2 + eta2 * h * h)
+    dT = temp[:, None] - temp[None, :]
+    return np.sum(m[None, :] * coef * dT * F / (rho[:, None] * rho[None, :]), axis=1)
+
+
 def continuity(m, vdotg):
     """d rho_i / dt = sum_j m_j v_ij . grad_i W_ij."""
     return np.sum(m[None, :] * vdotg, axis=1)
@@ -106,11 +137,14 @@ def multiphase_energy(m, P_full, visc, vdotg):
 
 # ---------------------------------------------------------------- all together
 def rhs_numpy(x, v, rho, p, c, m, active, *, kernel, h, p0, alpha, beta, eta2,
-              background_pressure, gradient_correction=False, stress=None, multiphase=False):
+              background_pressure, gradient_correction=False, stress=None, multiphase=False,
+              viscosity=None, conduction=None):
     """Derivatives (drho, acc, du) for the particles flagged active; the others only act as
-    neighbours (ghosts). stress: (eps, n, dp) of the artificial stress, or None (off)."""
+    neighbours (ghosts). stress: (eps, n, dp) of the artificial stress, or None (off);
+    viscosity: (A, B) of the physical viscosity, conduction: (kappa, T per particle), or None."""
     dx, r, g = pair_geometry(x, kernel, h)
-    grad = g[:, :, None] * dx                          # grad_i W_ij
+    grad = g[:, :, None] * dx                          # grad_i W_ij (uncorrected: viscosity)
+    g_plain = g
     if gradient_correction:
         grad = corrected_gradient(correction_numpy(x, rho, m, active, kernel=kernel, h=h), grad)
     dv = v[:, None, :] - v[None, :, :]
@@ -137,4 +171,12 @@ def rhs_numpy(x, v, rho, p, c, m, active, *, kernel, h, p0, alpha, beta, eta2,
     else:
         drho = continuity(m, vdotg)
         du = energy(m, pe, vdotg)
+    if viscosity is not None:
+        f = physical_viscosity(dx, dv, r, g_plain, rho, visc_a=viscosity[0],
+                               visc_b=viscosity[1], eta2=eta2, h=h)
+        acc = acc + viscous_acceleration(m, f)
+        du = du + viscous_heating(m, f, dv)
+    if conduction is not None:
+        du = du + heat_conduction(m, conduction[1], r, g_plain, rho, kappa=conduction[0],
+                                  eta2=eta2, h=h)
     return drho[active], acc[active], du[active]
