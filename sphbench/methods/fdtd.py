@@ -1,6 +1,11 @@
 """Reference FDTD solver: linear acoustics, MacCormack time integration, 1-, 2- and 3-D.
 
-    p_t = -rho0 c^2 div v,    v_t = -grad p / rho0        (p: gauge pressure p - p0)
+    p_t = -rho0 c^2 div v,    v_t = -grad p / rho0 (+ delta grad div v)   (p: p - p0)
+
+The delta term is the thermoviscous loss of a scene's declared [physics] absorption at first
+order (delta the sound diffusivity, `physics.Absorption.diffusivity`), added by Strang
+splitting around each MacCormack step (`_advance_absorbing`); without absorption it is absent
+and the lossless kernels run as before.
 
 Collocated grid with nodes on the walls, alternating-direction MacCormack steps, mirror ghost
 layers at rigid and piston walls, node-wise coefficients for several media. The scheme, its
@@ -26,6 +31,10 @@ from .common import (AXES, PERIODIC, UnstableSolveError, WallVelocities, cell_me
                      plan_steps, progress_bar, raise_unstable, sound_speed, steps_to,
                      storage_indices, wall_kinds, whole_cells)
 
+# the declared [physics] effects this method simulates (thermoviscous absorption: delta grad
+# div v in the momentum equation; it stays linear)
+SIMULATES = ("absorption",)
+
 # how a scene is discretised with this method: `sphbench settings --method fdtd`
 SETTINGS = (
     Option("dx", "number", doc="grid spacing [m]", positive=True),
@@ -39,6 +48,7 @@ SETTINGS = (
 
 
 CFL = {1: 1.0, 2: 0.5, 3: 0.4156}      # max c dt / dx of the alternating MacCormack scheme
+DIFFUSION = 0.5                        # dt <= DIFFUSION dx^2 / (dim delta): absorption's limit
 DEFAULT_CFL_FRACTION = 0.5             # default dt: half the stability limit
 GROWTH_LIMIT = 1e3                     # guard: energy above 1e3 x max(initial, injected)
 
@@ -237,6 +247,76 @@ def _energy(q, n, kinds, dim, inv2k, half_rho, cell):
     return total * cell, finite, worst
 
 
+# ---------------------------------------------------------------- absorption (delta grad div v)
+@numba.njit(cache=True)
+def _offset(a):
+    """Storage offset (k, j, i) of one node along axis a."""
+    if a == 0:
+        return 0, 0, 1
+    if a == 1:
+        return 0, 1, 0
+    return 1, 0, 0
+
+
+@numba.njit(cache=True)
+def _diffusion_stage(src, base, out, a, b, nu, n, dim):
+    """out_v = a base_v + b (src_v + nu dx^2 grad div src_v) on the nodes, for the velocity
+    fields only (nu = delta tau / dx^2): grad div by the second difference along an axis and
+    the centred cross difference (corners from the ghosts); pressure is copied from src."""
+    lo = np.zeros(3, np.int64)
+    hi = np.ones(3, np.int64)
+    for ax in range(dim):
+        lo[ax] = 1
+        hi[ax] = n[ax] + 1
+    for k in range(lo[2], hi[2]):
+        for j in range(lo[1], hi[1]):
+            for i in range(lo[0], hi[0]):
+                out[0, k, j, i] = src[0, k, j, i]
+                for ax in range(dim):
+                    fa = 1 + ax
+                    ak, aj, ai = _offset(ax)
+                    s = (src[fa, k + ak, j + aj, i + ai] - 2.0 * src[fa, k, j, i]
+                         + src[fa, k - ak, j - aj, i - ai])
+                    for bx in range(dim):
+                        if bx == ax:
+                            continue
+                        fb = 1 + bx
+                        bk, bj, bi = _offset(bx)
+                        s += 0.25 * (src[fb, k + ak + bk, j + aj + bj, i + ai + bi]
+                                     - src[fb, k + ak - bk, j + aj - bj, i + ai - bi]
+                                     - src[fb, k - ak + bk, j - aj + bj, i - ai + bi]
+                                     + src[fb, k - ak - bk, j - aj - bj, i - ai - bi])
+                    out[fa, k, j, i] = a * base[fa, k, j, i] + b * (src[fa, k, j, i] + nu * s)
+
+
+@numba.njit(cache=True)
+def _diffuse(q, w, nu, n, kinds, dim, wall_v):
+    """v_t = delta grad div v over tau (nu = delta tau / dx^2) by Heun's second-order step,
+    ghosts from the walls at velocity wall_v (mirror images: no boundary layer)."""
+    _fill_ghosts(q, wall_v, kinds, n, dim)
+    _diffusion_stage(q, q, w, 0.0, 1.0, nu, n, dim)
+    _fill_ghosts(w, wall_v, kinds, n, dim)
+    _diffusion_stage(w, q, q, 0.5, 0.5, nu, n, dim)
+    _hold_walls(q, wall_v, kinds, n, dim)
+
+
+@numba.njit(cache=True)
+def _advance_absorbing(q, qs, nsteps, first, lp, lv, nu_half, n, kinds, dim, wall_v, pidx, pw,
+                       probes):
+    """`_advance` with the thermoviscous loss: each step is half a step of diffusion, the
+    MacCormack step, half a step of diffusion (Strang splitting: second order in time)."""
+    for s in range(nsteps):
+        o = 1 - (first + s) % 2
+        _diffuse(q, qs, nu_half, n, kinds, dim, wall_v[s])
+        _step(q, qs, lp, lv, o, n, kinds, dim, wall_v[s], wall_v[s + 1])
+        _diffuse(q, qs, nu_half, n, kinds, dim, wall_v[s + 1])
+        for k in range(pidx.shape[0]):
+            acc = 0.0
+            for c in range(pidx.shape[1]):
+                acc += pw[k, c] * q[0, pidx[k, c, 0], pidx[k, c, 1], pidx[k, c, 2]]
+            probes[s, k] = acc
+
+
 def kernel_step(q, lp, lv, o, n, kinds, dim, v_now, v_next):
     """One step of the numba kernel on a copy of q (same arguments as `reference_step`): lp =
     dt K / dx and lv = dt / (rho0 dx) numbers, or arrays [z, y, x] of the storage extent."""
@@ -266,6 +346,55 @@ def reference_step(q, lp, lv, o, n, kinds, dim, v_now, v_next):
         if kinds[a] != PERIODIC:
             w = np.moveaxis(q, 3 - a, 1)
             w[1 + a, 1], w[1 + a, n[a]] = v_next[2 * a], v_next[2 * a + 1]
+    return q
+
+
+def reference_diffuse(q, nu, n, kinds, dim, wall_v):
+    """`_diffuse` in plain numpy: Heun's step of v_t = delta grad div v (nu = delta tau /
+    dx^2) on a copy of q; returns the new state."""
+    q = q.copy()
+
+    def grad_div(src):
+        """dx^2 grad div v on the nodes, per velocity field."""
+        nodes = [slice(1, n[a] + 1) for a in range(dim)] + [slice(0, 1)] * (3 - dim)
+
+        def at(field, shifts):
+            sl = list(nodes)
+            for ax, d in shifts:
+                sl[ax] = slice(1 + d, n[ax] + 1 + d)
+            return src[field][sl[2], sl[1], sl[0]]
+        out = []
+        for a in range(dim):
+            s = at(1 + a, [(a, 1)]) - 2.0 * at(1 + a, []) + at(1 + a, [(a, -1)])
+            for b in range(dim):
+                if b != a:
+                    s = s + 0.25 * (at(1 + b, [(a, 1), (b, 1)]) - at(1 + b, [(a, 1), (b, -1)])
+                                    - at(1 + b, [(a, -1), (b, 1)])
+                                    + at(1 + b, [(a, -1), (b, -1)]))
+            out.append(s)
+        return out, (nodes[2], nodes[1], nodes[0])
+    _np_fill(q, wall_v, kinds, n, dim)
+    w = q.copy()
+    gd, here = grad_div(q)
+    for a in range(dim):
+        w[1 + a][here] = q[1 + a][here] + nu * gd[a]
+    _np_fill(w, wall_v, kinds, n, dim)
+    gd, here = grad_div(w)
+    for a in range(dim):
+        q[1 + a][here] = 0.5 * q[1 + a][here] + 0.5 * (w[1 + a][here] + nu * gd[a])
+    for a in range(dim):
+        if kinds[a] != PERIODIC:
+            wv = np.moveaxis(q, 3 - a, 1)
+            wv[1 + a, 1], wv[1 + a, n[a]] = wall_v[2 * a], wall_v[2 * a + 1]
+    return q
+
+
+def kernel_diffuse(q, nu, n, kinds, dim, wall_v):
+    """`_diffuse` on a copy of q (the arguments of `reference_diffuse`)."""
+    q = np.array(q, dtype=np.float64, copy=True)
+    pad = [1] * (3 - dim)
+    _diffuse(q, np.zeros_like(q), float(nu), np.array(list(n)[:dim] + pad, np.int64),
+             np.array(list(kinds)[:dim] + pad, np.int64), dim, np.asarray(wall_v, np.float64))
     return q
 
 
@@ -383,13 +512,32 @@ def make_grid(lower, upper, dx, walls, source="<solve>"):
                 tuple(k == PERIODIC for k in kinds)), kinds
 
 
-def _check_dt(dim, dx, dt, c, source):
+def diffusion_limit(dim, dx, delta):
+    """Largest time step of the absorption term [s]: DIFFUSION dx^2 / (dim delta), half the
+    limit of its Heun half steps (grad div has eigenvalues up to 4 dim / dx^2); inf if
+    delta = 0."""
+    return DIFFUSION * dx * dx / (dim * delta) if delta > 0 else float("inf")
+
+
+def _check_dt(dim, dx, dt, c, source, delta=0.0):
     limit = cfl_limit(dim, dx, c)
     if dt > limit * (1 + 1e-12):
         raise ConfigError(source, "fdtd.dt", dt,
                           f"must be <= the CFL limit {limit:.4g} s (c dt/dx <= {CFL[dim]:g} "
                           f"in {dim}-D for this MacCormack scheme; here c dt/dx = "
                           f"{c * dt / dx:.4g})")
+    limit = diffusion_limit(dim, dx, delta)
+    if dt > limit * (1 + 1e-12):
+        raise ConfigError(source, "fdtd.dt", dt,
+                          f"must be <= the absorption limit {limit:.4g} s (dt <= {DIFFUSION:g} "
+                          f"dx^2 / (dim delta), sound diffusivity delta = {delta:.4g} m^2/s)")
+
+
+def absorption_diffusivity(scene):
+    """The sound diffusivity delta [m^2/s] of the scene's thermoviscous absorption; 0 without
+    (lossless)."""
+    ab = scene.physics.absorption
+    return ab.diffusivity(scene.medium) if ab is not None else 0.0
 
 
 def _time_step(scene, settings):
@@ -397,6 +545,9 @@ def _time_step(scene, settings):
     dt = settings.get("dt")
     if dt is None:
         dt = DEFAULT_CFL_FRACTION * cfl_limit(scene.dim, settings["dx"], c)
+        if scene.physics.absorption is not None:       # half of each limit
+            dt = min(dt, DEFAULT_CFL_FRACTION * diffusion_limit(
+                scene.dim, settings["dx"], absorption_diffusivity(scene)))
     return float(dt)
 
 
@@ -407,8 +558,16 @@ def check(scene, settings):
     if scene.media and settings.get("c") is not None:
         raise ConfigError(source, "fdtd.c", settings["c"], "a wave-speed override is not "
                           "allowed with [[media]]: each medium has its own speed")
+    ab = scene.physics.absorption
+    if ab is not None and ab.model != "thermoviscous":
+        raise ConfigError(source, "physics.absorption.model", ab.model, "FDTD simulates "
+                          "thermoviscous absorption only (delta grad div v), not a power law")
+    if ab is not None and scene.media:
+        raise ConfigError(source, "physics.absorption", ab.model, "FDTD's absorption term is "
+                          "implemented for one medium: remove [[media]]")
     _check_dt(scene.dim, settings["dx"], _time_step(scene, settings),
-              sound_speed(scene, settings), source)
+              sound_speed(scene, settings), source,
+              absorption_diffusivity(scene) if ab is not None else 0.0)
 
 
 # =========================================================================== driver
@@ -494,6 +653,7 @@ class _State:
             self.pidx, self.pw = np.zeros((0, 1, 3), np.int64), np.zeros((0, 1))
 
     kx = None                # node-wise coefficients, set by `set_media` (several media)
+    delta = 0.0              # sound diffusivity, set by `set_absorption` (0: lossless)
     inv2k = half_rho = None  # energy coefficients 1 / (2 K), rho0 / 2 per node
 
     def set_media(self, media):
@@ -516,11 +676,26 @@ class _State:
                  self.dim, np.zeros((1, 6)), self.pidx, self.pw, np.zeros((0, len(self.pidx))))
         return time.perf_counter() - start
 
+    def set_absorption(self, delta):
+        """The thermoviscous term delta grad div v; returns the seconds spent compiling its
+        kernel."""
+        self.delta = float(delta)
+        start = time.perf_counter()
+        _advance_absorbing(self.q.copy(), self.qs.copy(), 0, 0, 0.0, 0.0, 0.0, self.n,
+                           self.kinds, self.dim, np.zeros((1, 6)), self.pidx, self.pw,
+                           np.zeros((0, len(self.pidx))))
+        return time.perf_counter() - start
+
     def advance(self, steps, first, h, wall_v, probes_out):
         if self.kx is not None:      # the products h K / dx the stages would form per node
             lp, lv = h * self.kx, h * self.rx
         else:
             lp, lv = self.rho0 * self.c ** 2 * h / self.grid.dx, h / (self.rho0 * self.grid.dx)
+        if self.delta > 0:           # half a step of diffusion either side of each step
+            nu_half = self.delta * 0.5 * h / self.grid.dx ** 2
+            _advance_absorbing(self.q, self.qs, steps, first, lp, lv, nu_half, self.n,
+                               self.kinds, self.dim, wall_v, self.pidx, self.pw, probes_out)
+            return
         _advance(self.q, self.qs, steps, first, lp, lv, self.n, self.kinds, self.dim, wall_v,
                  self.pidx, self.pw, probes_out)
 
@@ -549,7 +724,7 @@ class _State:
 
 def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init=None,
           p_init=None, times=(), probes=(), guard_interval=100, on_output=None,
-          progress=False, source="<solve>", media=None):
+          progress=False, source="<solve>", media=None, diffusivity=0.0):
     """Run the scheme from t = 0 through every time in `times` (sorted, the last one ends it).
 
     walls: {'x_lower': 'rigid' | 'piston' | 'periodic', ...}; piston_velocity_fns:
@@ -561,7 +736,8 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
     raises UnstableSolveError (an UnstableRunError) carrying the partial Solution.
     media: None (c, rho0 everywhere) or media(points (N, dim)) -> (rho0 (N,), K = rho0 c^2
     (N,)): node-wise coefficients (`node_media`); c should then be the largest speed (the
-    guard's message reports c dt / dx with it).
+    guard's message reports c dt / dx with it). diffusivity: the sound diffusivity delta
+    [m^2/s] of the thermoviscous loss delta grad div v (0: lossless, the kernels without it).
     """
     compile_s = warm_up()
     grid, kinds = make_grid(lower, upper, dx, walls, source)
@@ -571,6 +747,8 @@ def solve(lower, upper, dx, dt, c, rho0, walls, piston_velocity_fns=None, v_init
     if media is not None:
         compile_s += st.set_media(media)
         z_bound = st.z_max
+    if diffusivity > 0:
+        compile_s += st.set_absorption(diffusivity)
     plan = plan_steps(times, dt)
     total = sum(stop.steps for stop in plan)
     sol = Solution(grid, probe_t=np.zeros(total + 1),
@@ -646,6 +824,8 @@ def run(scene, settings, out_dir=None, progress=False):
     writer = RunWriter(out_dir)
     result = Result(method="fdtd", scene=scene.name, settings=dict(settings),
                     meta={"c": c, "dt": dt, "cfl": c * dt / dx, "cfl_limit": CFL[scene.dim]})
+    if scene.physics.absorption is not None:
+        result.meta["diffusivity"] = absorption_diffusivity(scene)
     snaps = set(scene.snapshots)
     times = sorted(snaps | {scene.t_end})
     grid, _ = make_grid(scene.lower, scene.upper, dx, scene.walls, scene.source)
@@ -669,7 +849,8 @@ def run(scene, settings, out_dir=None, progress=False):
     try:
         sol = solve(scene.lower, scene.upper, dx, dt, c, scene.medium.rho0, scene.walls, fns,
                     v_init, p_init, times, scene.probes, settings.get("guard_interval", 100),
-                    on_output, progress, scene.source, media=media)
+                    on_output, progress, scene.source, media=media,
+                    diffusivity=absorption_diffusivity(scene))
     except UnstableSolveError as err:
         _fill_result(result, err.partial)
         raise_unstable(result, writer, str(err), error=err)
