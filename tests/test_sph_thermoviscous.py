@@ -178,3 +178,38 @@ def test_time_step_limit_includes_the_viscous_one():
     with pytest.raises(ConfigError) as err:
         sph.check(sc, st)
     assert err.value.key == "sph.dt"
+
+
+@pytest.mark.parametrize("dim, side", [(2, 40), (3, 24)])
+def test_viscous_operator_on_a_lattice_is_newtonian(dim, side):
+    """The continuum limit of the pair force (A v_ij + B (v_ij . e) e), A = 5/3 mu - mu_B,
+    B = (dim + 2) (mu / 3 + mu_B), on a square / cubic lattice (h = 2 s, eta^2 = 1e-6, the
+    interior particles, the rest as neighbours only): a longitudinal wave v_x = sin(k x) feels
+    -(4/3 mu + mu_B) k^2 v / rho, a shear wave v_y = sin(k x) -mu k^2 v / rho (wavelength 64 s).
+    Measured effective / continuum: longitudinal 1.0020 (2-D) 1.0019 (3-D), shear 0.9842 /
+    0.9922 (the lattice's quartic moments differ from the isotropic ones at h / s = 2); at 32 s
+    0.992 / 0.977 (2-D). Morris's form alone (A = 2 mu, B = 0) would give mu for both."""
+    s, h = 1e-3, 2e-3
+    g = np.meshgrid(*[np.arange(side)] * dim, indexing="ij")
+    x = np.stack([a.ravel() for a in g], axis=1) * s
+    inner = np.all((x > 4.5 * s) & (x < (side - 5.5) * s), axis=1)
+    order = np.argsort(~inner, kind="stable")
+    x, n_act = x[order], int(inner.sum())
+    ones = np.ones(len(x))
+    a, b = thermoviscous.viscosity_coefficients(
+        _with({"model": "thermoviscous", "shear_viscosity": MU,
+               "bulk_viscosity": MU_B}).physics.absorption, dim)
+    loop = make_pair_loop(Terms(dim, "cubic_spline", physical_viscosity=True))
+    kw = dict(smoothing=K.Smoothing.of("cubic_spline", dim, h), p0=1e5, gamma=1.4, alpha=0.0,
+              beta=0.0, eta2=0.01)
+    k = 2 * np.pi / (64 * s)
+    for comp, nu, lo, hi in ((0, 4 / 3 * MU + MU_B, 0.995, 1.005), (1, MU, 0.98, 0.995)):
+        v = np.zeros_like(x)
+        v[:, comp] = np.sin(k * x[:, 0] + 0.3)
+        args = (loop.serial, x, v, ones, 1e5 * ones, s ** dim * ones, n_act)
+        acc = (pair_rates(*args, physical=(a, b, 0.0, 1e-6), **kw)[1]
+               - pair_rates(*args, physical=(0.0, 0.0, 0.0, 1e-6), **kw)[1])
+        want = -nu * k ** 2 * v[:n_act, comp]
+        ratio = np.sum(acc[:, comp] * want) / np.sum(want ** 2)
+        assert lo < ratio < hi
+        assert np.max(np.abs(acc[:, 1 - comp])) < 1e-10 * np.max(np.abs(want))
