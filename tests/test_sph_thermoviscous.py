@@ -213,3 +213,47 @@ def test_viscous_operator_on_a_lattice_is_newtonian(dim, side):
         ratio = np.sum(acc[:, comp] * want) / np.sum(want ** 2)
         assert lo < ratio < hi
         assert np.max(np.abs(acc[:, 1 - comp])) < 1e-10 * np.max(np.abs(want))
+
+
+def _fitted_rate(sc, **st):
+    res = sph.run(sc, resolve("sph", [("test", st)]))
+    b0, w0 = dm.decay_rate(sc)
+    return damped_oscillation_fit(res.probes["t"], res.probes["p0"], b0, w0)[0] / b0 - 1, res
+
+
+def test_heat_conduction_decay_and_entropy_mode():
+    """standing-mode-1d-viscous with mu = 0.15 Pa s and kappa = 500 W/(m K), c_p = 1005
+    J/(kg K): delta = 0.2 + 0.199 m^2/s, half of it conduction; the exact rate (3 x 3 system,
+    with its entropy mode) 196.80 1/s, 0.05 % below k^2 delta / 2. With eta^2 = 1e-6 the
+    fitted rate is -0.332 % / -0.088 % off at 2 / 1 mm (order 1.9) and the last snapshot's L2
+    error 1.6e-3 / 4.3e-4; the total energy changes by 5e-5 / 2e-6 of the acoustic energy lost."""
+    with open(VISCOUS, "rb") as fh:
+        data = tomllib.load(fh)
+    data["physics"] = {"absorption": {"model": "thermoviscous", "shear_viscosity": 0.15,
+                                      "thermal_conductivity": 500.0,
+                                      "heat_capacity_cp": 1005.0}}
+    sc = scene_from_dict(data, "heat.toml")
+    errs = {}
+    for s in (2e-3, 1e-3):
+        errs[s], res = _fitted_rate(sc, spacing=s, h=2 * s, physical_eta2=1e-6)
+    assert "heat_conduction" in res.meta["terms"]
+    assert abs(errs[2e-3]) < 4e-3 and abs(errs[1e-3]) < 1.1e-3
+    assert errs[2e-3] / errs[1e-3] > 3.0
+    snap = res.snapshots[-1]
+    assert np.linalg.norm(snap.p - exact.pressure(sc, snap.x, snap.t)) < 5e-4 * np.linalg.norm(
+        exact.pressure(sc, snap.x, snap.t))
+    d = res.diagnostics
+    lost = exact.energy(sc, 0.0) - exact.energy(sc, sc.t_end)
+    assert abs(d["total_energy"].iloc[-1] - d["total_energy"].iloc[0]) < 1e-5 * lost
+
+
+def test_standing_mode_2d_decays_near_the_exact_rate():
+    """studies/scenes/standing-mode-2d-viscous (mode (1, 1), alpha_t = 394.8 1/s, two periods),
+    h = 2 s, cubic spline, background subtraction: fitted rate -1.82 / -0.70 / -0.46 % at 5 /
+    2.5 / 1.25 mm with eta^2 = 1e-6 (-3.03 / -1.92 / -1.68 % with Morris's 0.01): the 2-D
+    lattice's viscous operator at h/s = 2 (test_viscous_operator_on_a_lattice_is_newtonian);
+    the same runs without viscosity decay at < 1e-4 of that rate."""
+    sc = load_scene("studies/scenes/standing-mode-2d-viscous.toml")
+    err, _ = _fitted_rate(sc, spacing=2.5e-3, h=5e-3, background_pressure=True,
+                          physical_eta2=1e-6)
+    assert -0.0085 < err < -0.0055
