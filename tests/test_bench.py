@@ -33,3 +33,5 @@ def test_effects_table_switches_one_term_at_a_time():
     assert terms[2] == base | {"background_pressure"}
     assert terms[3] == {"continuity", "momentum", "energy", "mirror_walls"}
     assert terms[4] == terms[3] | {"moving_wall"}
+    assert terms[5] == base | {"physical_viscosity"}
+    assert terms[6] == base | {"physical_viscosity", "heat_conduction"}

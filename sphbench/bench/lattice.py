@@ -16,9 +16,10 @@ SPACING = 1e-3
 H_OVER_S = 1.2
 
 
-def lattice_scene(dim, side, walls="periodic", piston=False):
+def lattice_scene(dim, side, walls="periodic", piston=False, physics=None):
     """A box of side^dim lattice cells of SPACING with a Gaussian pressure pulse; `walls` on
-    every face, `piston`: the x_lower wall moves (a step to 1 mm/s)."""
+    every face, `piston`: the x_lower wall moves (a step to 1 mm/s); `physics`: a [physics]
+    table (e.g. a thermoviscous absorption) or None."""
     L = side * SPACING
     d = {"scene": {"name": f"bench-{dim}d", "dim": dim},
          "domain": {"lower": [0.0] * dim, "upper": [L] * dim},
@@ -30,6 +31,8 @@ def lattice_scene(dim, side, walls="periodic", piston=False):
     if piston:
         d["walls"]["x_lower"] = "piston"
         d["sources"] = [{"type": "piston", "wall": "x_lower", "history": "step", "v0": 1e-3}]
+    if physics is not None:
+        d["physics"] = physics
     return scene_from_dict(d, "<bench>")
 
 

@@ -10,7 +10,8 @@ measured apart, by the first call.
 
 The effects table times one step (`lattice.step_time`: one evaluation, one kick, one drift) of
 the same lattice with one effect switched on at a time (artificial viscosity,
-background-pressure subtraction, mirror walls, a moving piston wall).
+background-pressure subtraction, mirror walls, a moving piston wall, the physical viscosity and
+heat conduction of a thermoviscous [physics] absorption).
 """
 from __future__ import annotations
 
@@ -48,21 +49,33 @@ def time_rhs(dim, n, repeats=None):
             "pairs_per_s": pairs / dt, "compile_or_load_s": compile_s}
 
 
+# air's transport coefficients at 20 C (the lattice's dt is far below their limits)
+AIR_VISCOUS = {"absorption": {"model": "thermoviscous", "shear_viscosity": 1.8e-5,
+                              "bulk_viscosity": 1.1e-5}}
+AIR_THERMOVISCOUS = {"absorption": {**AIR_VISCOUS["absorption"], "thermal_conductivity": 0.026,
+                                    "heat_capacity_cp": 1005.0}}
+
 EFFECTS = (
-    ("baseline (periodic, no viscosity, full pressure)", {}, "periodic", False),
+    ("baseline (periodic, no viscosity, full pressure)", {}, "periodic", False, None),
     ("+ artificial viscosity (alpha = 1, beta = 2)", {"alpha": 1.0, "beta": 2.0}, "periodic",
-     False),
-    ("+ background-pressure subtraction", {"background_pressure": True}, "periodic", False),
-    ("rigid mirror walls instead of periodic", {}, "rigid", False),
-    ("mirror walls + moving piston wall", {}, "rigid", True),
+     False, None),
+    ("+ background-pressure subtraction", {"background_pressure": True}, "periodic", False,
+     None),
+    ("rigid mirror walls instead of periodic", {}, "rigid", False, None),
+    ("mirror walls + moving piston wall", {}, "rigid", True, None),
+    ("+ physical viscosity (thermoviscous [physics], air's mu, mu_B)", {}, "periodic", False,
+     AIR_VISCOUS),
+    ("+ physical viscosity and heat conduction (air's kappa)", {}, "periodic", False,
+     AIR_THERMOVISCOUS),
 )
 
 
 def effects_table(dim=2, n=40_000, repeats=20):
     side = int(round(n ** (1.0 / dim)))
     rows = []
-    for label, kw, walls, piston in EFFECTS:
-        scene, st = lattice_scene(dim, side, walls, piston), lattice_settings(**kw)
+    for label, kw, walls, piston, physics in EFFECTS:
+        scene = lattice_scene(dim, side, walls, piston, physics)
+        st = lattice_settings(**kw)
         warmup(scene, st, side**dim)
         t, sysm = step_time(scene, st, repeats)
         rows.append({"configuration": label, "terms": "+".join(sysm.terms.names()),
