@@ -123,6 +123,7 @@ def test_exact_method_samples_the_decaying_mode(tmp_path):
     assert p_end == pytest.approx(10.0 * np.cos(np.pi / 4) * dm.damped_oscillator(sc, sc.t_end),
                                   rel=1e-12)
     assert exact.kind(lossless) == "standing_mode"
+    assert res.meta["decay_rate"] == pytest.approx(197.392, rel=1e-5)
 
 
 @pytest.mark.parametrize("change, key", [

@@ -11,6 +11,7 @@ import pandas as pd
 
 from .. import exact
 from ..errors import ConfigError
+from ..exact.decaying_mode import decay_rate
 from ..exact.standing_mode import mode_parameters
 from ..result import Result, RunWriter, Snapshot
 from ..settings import Option
@@ -100,6 +101,8 @@ def run(scene, settings, out_dir=None, progress=False):
     if exact.kind(scene) == "box_modal":
         sol = exact.modal_solution(scene, c)
         meta["modal"] = sol.describe()
+    if exact.kind(scene) == "decaying_mode":      # the acoustic pair's exact rate, frequency
+        meta["decay_rate"], meta["omega_d"] = decay_rate(scene, c)
     result = Result(method="exact", scene=scene.name, settings=dict(settings), meta=meta)
     for t in scene.snapshots:
         extra = {}
