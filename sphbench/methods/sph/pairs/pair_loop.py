@@ -161,12 +161,17 @@ def momentum_corrected(pij, e0, e1, e2):
 # 2 mu, B = 0, which lacks the compressible mu / 3 grad div v).
 
 @nb.njit(cache=True, inline="always")
-def physical_viscosity(visc_a, visc_b, g, r2, h2eta, vdotx, dv0, dv1, dv2, d0, d1, d2, rhoi,
-                       rhoj):
+def physical_weight(g, r2, h2eta, rhoi, rhoj):
+    """g_ij / ((r^2 + eta^2 h^2) rho_i rho_j), shared by the viscosity and the conduction (F_ij
+    / (r^2 rho_i rho_j))."""
+    return g / ((r2 + h2eta) * rhoi * rhoj)
+
+
+@nb.njit(cache=True, inline="always")
+def physical_viscosity(visc_a, visc_b, w, r2, vdotx, dv0, dv1, dv2, d0, d1, d2):
     """The viscous force per unit mass product f_ij, per axis: i gets +m_j f_ij, j gets -m_i
-    f_ij; written as g (A v_ij + B (v_ij . x_ij) x_ij / r^2) / ((r^2 + eta^2 h^2) rho_i rho_j),
-    with the A term's r^2 / r^2 cancelled (exact where r -> 0 is not: both share the eta^2)."""
-    w = g / ((r2 + h2eta) * rhoi * rhoj)
+    f_ij; with w = `physical_weight`, f_ij = w (A r^2 v_ij + B (v_ij . x_ij) x_ij) = F_ij /
+    (rho_i rho_j) (A v_ij + B (v_ij . e_ij) e_ij)."""
     ar = visc_a * r2 * w
     bs = visc_b * vdotx * w
     return ar * dv0 + bs * d0, ar * dv1 + bs * d1, ar * dv2 + bs * d2
@@ -182,12 +187,12 @@ def viscous_heating(f0, f1, f2, dv0, dv1, dv2, mi, mj):
 
 
 @nb.njit(cache=True, inline="always")
-def heat_conduction(k2, g, r2, h2eta, ti, tj, rhoi, rhoj, mi, mj):
+def heat_conduction(k2, w, r2, ti, tj, mi, mj):
     """Cleary & Monaghan (1999): d u_i / dt = sum_j m_j 4 kappa_i kappa_j / (kappa_i + kappa_j)
-    (T_i - T_j) F_ij / (rho_i rho_j), here with one kappa (k2 = 2 kappa); to i and to j (the
-    pair's heat flux, so the sum of m u is kept)."""
-    w = k2 * (ti - tj) * g * r2 / ((r2 + h2eta) * rhoi * rhoj)
-    return mj * w, -mi * w
+    (T_i - T_j) F_ij / (rho_i rho_j), here with one kappa (k2 = 2 kappa) and w =
+    `physical_weight`; to i and to j (the pair's heat flux, so the sum of m u is kept)."""
+    q = k2 * (ti - tj) * w * r2
+    return mj * q, -mi * q
 
 
 # Multiphase (number-density) formulation, sph.formulation = "multiphase" (Hu & Adams 2006;
@@ -536,11 +541,11 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False, mp=False, pv=False
                                                    KID, np.sqrt(r2) * inv_h, DIM, s_inv, s_n)
                             pij += rs
                             pe += rs
+                        if PV or HC:
+                            wp = physical_weight(g, r2, h2phys, rhoi, rec[j, RH])
                         if PV:
-                            rhoj = rec[j, RH]
-                            fv0, fv1, fv2 = physical_viscosity(v_a, v_b, g, r2, h2phys, vdotx,
-                                                               dv0, dv1, dv2, d0, d1, d2,
-                                                               rhoi, rhoj)
+                            fv0, fv1, fv2 = physical_viscosity(v_a, v_b, wp, r2, vdotx,
+                                                               dv0, dv1, dv2, d0, d1, d2)
                         if CONT:
                             if PV:
                                 to_i, to_j = viscous_heating(fv0, fv1, fv2, dv0, dv1, dv2,
@@ -548,8 +553,8 @@ def _make_rates(dim, kid, av, bg, cg, par, part=0, ast=False, mp=False, pv=False
                                 de += to_i
                                 out[j, DU] += to_j
                             if HC:
-                                to_i, to_j = heat_conduction(k2, g, r2, h2phys, ti, rec[j, TC],
-                                                             rhoi, rec[j, RH], mi, mj)
+                                to_i, to_j = heat_conduction(k2, wp, r2, ti, rec[j, TC], mi,
+                                                             mj)
                                 de += to_i
                                 out[j, DU] += to_j
                             if MP:
