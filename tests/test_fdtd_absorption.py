@@ -49,24 +49,25 @@ def _rate(sc, dx):
 
 
 def test_viscous_standing_mode_1d_decays_at_the_exact_rate():
-    """standing-mode-1d-viscous (alpha_t = 197.4 1/s, two periods; dt = half the diffusion
+    """standing-mode-1d-viscous (alpha_t = 197.4 1/s, 2.6 periods; dt = half the diffusion
     limit dx^2 / (2 delta)): rate fitted to the probe history +3.5e-4 at dx = 2 mm, -3.1e-5 at
-    1 mm; the L2 error of the last snapshot against the decaying mode 2.13e-4 / 3.15e-5 (the
-    time step falls with dx^2 here, so faster than second order)."""
+    1 mm (MacCormack's own damping, +, against grad div's -(k dx)^2 / 12); the L2 error of the
+    last snapshot against the decaying mode 5.71e-3 / 1.78e-3 (order 1.68; 1.93 to 4.67e-4 at
+    0.5 mm), mostly the phase (frequency -5.1e-4 / -1.6e-4)."""
     sc = load_scene(VISCOUS)
     e2, w2, l2_2, res = _rate(sc, 2e-3)
     e1, w1, l2_1, _ = _rate(sc, 1e-3)
     assert abs(e2) < 5e-4 and abs(e1) < 5e-5
     assert abs(w2) < 6e-4 and abs(w1) < 2e-4
-    assert l2_2 < 2.5e-4 and l2_1 < 3.5e-5 and l2_2 / l2_1 > 4.0
+    assert l2_2 < 6e-3 and l2_1 < 2e-3 and l2_2 / l2_1 > 3.0
     assert res.meta["diffusivity"] == pytest.approx(0.4, rel=1e-14)
     assert res.meta["dt"] == pytest.approx(0.5 * 0.5 * 2e-3 ** 2 / 0.4, rel=1e-12)
     # the lossless scheme on the same grid keeps the lossless mode (to 1.3e-3 after 0.6 of a
-    # period at its own dt): the decay, 19 % in amplitude by the end, is the term's
+    # period at its own dt): the decay, 24 % in amplitude by the end, is the term's
     lossless = load_scene("studies/scenes/standing-mode-1d.toml")
     ref = fdtd.run(lossless, settings(dx=2e-3)).snapshots[-1]
     assert rel_l2(ref.p, exact.pressure(lossless, ref.x, ref.t)) < 2e-3
-    assert dm.damped_oscillator(sc, sc.t_end) < 0.82
+    assert abs(dm.damped_oscillator(sc, sc.t_end) / np.cos(2 * np.pi * 2.6)) < 0.78
 
 
 def _box_2d(walls="rigid"):

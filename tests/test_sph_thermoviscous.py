@@ -109,12 +109,12 @@ def _run(spacing, **extra):
 
 def test_standing_mode_decays_at_the_exact_rate():
     """standing-mode-1d-viscous (mu = 0.3 Pa s, alpha_t = 197.4 1/s), h = 2 s, cubic spline,
-    two periods, the rate fitted to the probe history at x = L/4: with Morris's eta^2 = 0.01
-    the rate is 1.8 % low at every spacing (-1.870, -1.801 % at 2 and 1 mm: the regularisation
-    of the nearest pairs, r^2 / (r^2 + 0.01 h^2) = 0.96 at r = s); with eta^2 = 1e-6 the error
-    falls at second order (-0.090, -0.021 %; -0.0058 % at 0.5 mm). The frequency is within
-    2.4e-4. The total energy, heating included, stays within 2.3e-5 of the largest kinetic
-    energy (4e-7 at 1 mm: a time-step error)."""
+    2.6 periods, the rate fitted to the probe history at x = L/4: with Morris's eta^2 = 0.01
+    the rate is 1.8 % low at every spacing (-1.871, -1.802, -1.787 % at 2, 1, 0.5 mm: the
+    regularisation of the nearest pairs, r^2 / (r^2 + 0.01 h^2) = 0.96 at r = s); with
+    eta^2 = 1e-6 the error falls at second order (-0.091, -0.022, -0.0067 %). The frequency is
+    within 2.4e-4. The total energy, heating included, changes by 2.3e-4, 5.8e-5, 1.5e-5 of the
+    acoustic energy the mode loses (a time-step error; studies/absorption.toml)."""
     sc, res, err, werr = _run(1e-3)
     assert -0.0185 < err < -0.0175 and abs(werr) < 1e-4
     assert res.meta["terms"][:4] == ["continuity", "momentum", "energy", "physical_viscosity"]
@@ -122,7 +122,7 @@ def test_standing_mode_decays_at_the_exact_rate():
     assert abs(errs[2e-3]) < 1.2e-3 and abs(errs[1e-3]) < 3e-4
     assert abs(errs[2e-3] / errs[1e-3]) > 3.5          # second order: 4.25 measured
     # the heating keeps the total energy: its change is below 1e-4 of the acoustic energy the
-    # mode lost (34 % of it: 6.0e-6 J per unit area)
+    # mode lost (42 % of it)
     d = res.diagnostics
     drift = abs(d["total_energy"].iloc[-1] - d["total_energy"].iloc[0])
     lost = exact.energy(sc, 0.0) - exact.energy(sc, sc.t_end)
@@ -225,8 +225,9 @@ def test_heat_conduction_decay_and_entropy_mode():
     """standing-mode-1d-viscous with mu = 0.15 Pa s and kappa = 500 W/(m K), c_p = 1005
     J/(kg K): delta = 0.2 + 0.199 m^2/s, half of it conduction; the exact rate (3 x 3 system,
     with its entropy mode) 196.80 1/s, 0.05 % below k^2 delta / 2. With eta^2 = 1e-6 the
-    fitted rate is -0.332 % / -0.088 % off at 2 / 1 mm (order 1.9) and the last snapshot's L2
-    error 1.6e-3 / 4.3e-4; the total energy changes by 5e-5 / 2e-6 of the acoustic energy lost."""
+    fitted rate is -0.334 % / -0.089 % off at 2 / 1 mm (order 1.9) and the last snapshot's L2
+    error 5.8e-3 / 1.9e-3 (mostly the phase: frequency -3.9e-4 / -6.8e-5); the total energy
+    changes by 1.1e-4 / 1.8e-5 of the acoustic energy lost."""
     with open(VISCOUS, "rb") as fh:
         data = tomllib.load(fh)
     data["physics"] = {"absorption": {"model": "thermoviscous", "shear_viscosity": 0.15,
@@ -240,15 +241,15 @@ def test_heat_conduction_decay_and_entropy_mode():
     assert abs(errs[2e-3]) < 4e-3 and abs(errs[1e-3]) < 1.1e-3
     assert errs[2e-3] / errs[1e-3] > 3.0
     snap = res.snapshots[-1]
-    assert np.linalg.norm(snap.p - exact.pressure(sc, snap.x, snap.t)) < 5e-4 * np.linalg.norm(
+    assert np.linalg.norm(snap.p - exact.pressure(sc, snap.x, snap.t)) < 2.5e-3 * np.linalg.norm(
         exact.pressure(sc, snap.x, snap.t))
     d = res.diagnostics
     lost = exact.energy(sc, 0.0) - exact.energy(sc, sc.t_end)
-    assert abs(d["total_energy"].iloc[-1] - d["total_energy"].iloc[0]) < 1e-5 * lost
+    assert abs(d["total_energy"].iloc[-1] - d["total_energy"].iloc[0]) < 3e-5 * lost
 
 
 def test_standing_mode_2d_decays_near_the_exact_rate():
-    """studies/scenes/standing-mode-2d-viscous (mode (1, 1), alpha_t = 394.8 1/s, two periods),
+    """studies/scenes/standing-mode-2d-viscous (mode (1, 1), alpha_t = 394.8 1/s, 2.6 periods),
     h = 2 s, cubic spline, background subtraction: fitted rate -1.82 / -0.70 / -0.46 % at 5 /
     2.5 / 1.25 mm with eta^2 = 1e-6 (-3.03 / -1.92 / -1.68 % with Morris's 0.01): the 2-D
     lattice's viscous operator at h/s = 2 (test_viscous_operator_on_a_lattice_is_newtonian);
