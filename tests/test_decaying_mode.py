@@ -140,3 +140,14 @@ def test_absorption_without_an_exact_solution_is_refused(change, key):
     with pytest.raises(ConfigError) as err:
         exact.kind(sc)
     assert err.value.key == key
+
+
+def test_damped_oscillation_fit_recovers_rate_frequency_and_offset():
+    """metrics.damped_oscillation_fit on an exact signal exp(-b t)(a cos + s sin) + d, from
+    first guesses 5 % and 1 % off: b and w to 1e-9."""
+    from sphbench.metrics import damped_oscillation_fit
+    t = np.linspace(0.0, 1.4e-3, 3000)
+    b, w = 197.4, 11830.4
+    y = np.exp(-b * t) * (3.0 * np.cos(w * t) - 1.2 * np.sin(w * t)) + 0.02
+    got = damped_oscillation_fit(t, y, 1.05 * b, 0.99 * w)
+    np.testing.assert_allclose(got, [b, w, 3.0, -1.2, 0.02], rtol=1e-9, atol=1e-10)
