@@ -119,7 +119,7 @@ def test_exact_method_samples_the_decaying_mode(tmp_path):
     np.testing.assert_allclose(snap.p, exact.pressure(sc, snap.x, snap.t), rtol=0, atol=1e-12)
     lossless = load_scene("studies/scenes/standing-mode-1d.toml")
     # at x = 0.025 at the end: A cos(pi/4) times the damped oscillator's P(t) / A
-    p_end = res.probes["p0"].iloc[-1]
+    p_end = res.probes.iloc[:, 1].iloc[-1]
     assert p_end == pytest.approx(10.0 * np.cos(np.pi / 4) * dm.damped_oscillator(sc, sc.t_end),
                                   rel=1e-12)
     assert exact.kind(lossless) == "standing_mode"

@@ -43,7 +43,7 @@ def test_diffusion_kernel_matches_numpy(dim, kinds):
 def _rate(sc, dx):
     res = fdtd.run(sc, settings(dx=dx))
     b0, w0 = dm.decay_rate(sc)
-    b, w, *_ = damped_oscillation_fit(res.probes["t"], res.probes["p0"], b0, w0)
+    b, w, *_ = damped_oscillation_fit(res.probes["t"], res.probes.iloc[:, 1], b0, w0)
     snap = res.snapshots[-1]
     return b / b0 - 1, w / w0 - 1, rel_l2(snap.p, exact.pressure(sc, snap.x, snap.t)), res
 

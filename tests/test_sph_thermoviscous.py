@@ -103,7 +103,7 @@ def _run(spacing, **extra):
     st = resolve("sph", [("test", {"spacing": spacing, "h": 2 * spacing, **extra})])
     res = sph.run(sc, st)
     b0, w0 = dm.decay_rate(sc)
-    b, w, *_ = damped_oscillation_fit(res.probes["t"], res.probes["p0"], b0, w0)
+    b, w, *_ = damped_oscillation_fit(res.probes["t"], res.probes.iloc[:, 1], b0, w0)
     return sc, res, b / b0 - 1, w / w0 - 1
 
 
@@ -218,7 +218,8 @@ def test_viscous_operator_on_a_lattice_is_newtonian(dim, side):
 def _fitted_rate(sc, **st):
     res = sph.run(sc, resolve("sph", [("test", st)]))
     b0, w0 = dm.decay_rate(sc)
-    return damped_oscillation_fit(res.probes["t"], res.probes["p0"], b0, w0)[0] / b0 - 1, res
+    first_probe = res.probes.iloc[:, 1]          # columns: t, then one per probe
+    return damped_oscillation_fit(res.probes["t"], first_probe, b0, w0)[0] / b0 - 1, res
 
 
 def test_heat_conduction_decay_and_entropy_mode():

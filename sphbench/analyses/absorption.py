@@ -6,8 +6,8 @@ Per case: the decay rate and frequency fitted to the pressure history of the sce
 probe (`metrics.damped_oscillation_fit`, exp(-b t) (a cos w t + s sin w t) + d) against the
 exact mode's (alpha_t, omega_d); the relative L2 error of the gauge pressure at the last
 snapshot on the method's own points; for SPH the change of the total energy (heating included;
-E + p0 V with background subtraction) over the acoustic energy the mode lost. Orders are taken per scene and family between
-successive resolutions.
+E + p0 V with background subtraction) over the acoustic energy the mode lost. Orders are taken
+per scene and family between successive resolutions.
 """
 from __future__ import annotations
 
@@ -24,8 +24,8 @@ from ..report import failed_cases_lines, markdown_table, write_table, write_text
 def case_metrics(case, result, study):
     scene, st = case.scene, case.settings
     b0, w0 = decaying_mode.decay_rate(scene)
-    probes = result.probes
-    b, w, *_ = metrics.damped_oscillation_fit(probes["t"], probes["p0"], b0, w0)
+    probes = result.probes      # columns: t, then one per probe (named as the run names them)
+    b, w, *_ = metrics.damped_oscillation_fit(probes["t"], probes.iloc[:, 1], b0, w0)
     snap = result.snapshot_at(scene.snapshots[-1])
     x, p = snap.x, snap.p
     if "kind" in snap.extra:
