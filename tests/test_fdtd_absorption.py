@@ -2,6 +2,7 @@
 numpy, the decaying standing mode in 1-D and 2-D at second order, the time-step limit and the
 refusals."""
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -108,3 +109,19 @@ def test_absorption_time_step_limit_and_refusals():
     with pytest.raises(ConfigError) as err:
         fdtd.check(scene_from_dict(data, "p.toml"), settings(dx=1e-3))
     assert err.value.key == "physics.absorption.model"
+
+
+def test_absorption_study_reports_rates(tmp_path):
+    """The absorption study's analysis on three of its cases: the exact control fits its own
+    rate exactly, FDTD's row carries the measured rate error, the report is written."""
+    from sphbench.study.run import run_study
+    table = run_study("studies/absorption.toml", tmp_path / "r", tmp_path / "c", progress=False,
+                      only=["1d/exact", "1d/fdtd@50", "1d/sph-eta1e-6@50"])
+    rows = table.set_index("series")
+    assert (table.status == "ok").all()
+    assert abs(rows.loc["1d/exact", "rate_error"]) < 1e-9
+    assert rows.loc["1d/fdtd@50", "rate_error"] == pytest.approx(3.5e-4, rel=0.02)
+    assert rows.loc["1d/sph-eta1e-6@50", "rate_error"] == pytest.approx(-9.12e-4, rel=0.02)
+    assert 0 < rows.loc["1d/sph-eta1e-6@50", "energy_change_over_lost"] < 3e-4
+    report = Path(table.attrs["report_dir"]) / "report.md"
+    assert "the decay of a standing mode" in report.read_text()
