@@ -12,6 +12,7 @@ import pandas as pd
 from .. import exact
 from ..errors import ConfigError
 from ..exact import large_amplitude
+from ..exact.decaying_mode import decay_rate
 from ..exact.standing_mode import mode_parameters
 from .diagnostics import CORE, core_row
 from ..result import Result, RunWriter, Snapshot, probe_column
@@ -34,7 +35,7 @@ SETTINGS = (
 KIND_FORMULAS = {
     "piston": "the linear d'Alembert piston wave", "standing_mode": "a linear standing mode",
     "box_modal": "the linear mode series", "interface": "linear transmission at the interface",
-    "rest": "gas at rest"}
+    "rest": "gas at rest", "decaying_mode": "a linear standing mode of a thermoviscous gas"}
 SIMULATES = ()
 
 
@@ -50,6 +51,8 @@ def simulates(scene):
     which = exact.kind(scene)
     if which == "rest":
         return ("nonlinear", "absorption")
+    if which == "decaying_mode":
+        return ("absorption",)
     return ("nonlinear",) if _large_amplitude(scene) else ()
 
 
@@ -160,6 +163,8 @@ def run(scene, settings, out_dir=None, progress=False):
         meta["modal"] = sol.describe()
     if _large_amplitude(scene):
         meta["large_amplitude"] = large_amplitude.holds(scene)[0]
+    if exact.kind(scene) == "decaying_mode":      # the acoustic pair's exact rate, frequency
+        meta["decay_rate"], meta["omega_d"] = decay_rate(scene, c)
     result = Result(method="exact", scene=scene.name, settings=dict(settings), meta=meta)
     cell = float(np.prod([L / n for L, n in zip(scene.length, counts)]))   # cell-centred samples
     props = scene.medium_properties(x)

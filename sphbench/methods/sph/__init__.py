@@ -3,8 +3,8 @@ from .settings import SETTINGS
 from .size import estimate
 from .solver import check, run
 
-# Declared effects ([physics], sphbench.physics) this method simulates (docs/effects.md): SPH
-# solves the compressible Euler equations with the full EOS, so finite amplitude is in it.
-SIMULATES = ("nonlinear",)
+# the declared [physics] effects this method simulates (nonlinear: its equations are the full
+# compressible ones; absorption: thermoviscous, physical viscosity and heat conduction)
+SIMULATES = ("nonlinear", "absorption")
 
 __all__ = ["SETTINGS", "SIMULATES", "check", "estimate", "run"]
