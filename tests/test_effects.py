@@ -53,18 +53,22 @@ def test_nonlinear_scene_is_refused_by_every_linear_method(method):
     assert '"physics.nonlinear" = false' in err.allowed
 
 
-@pytest.mark.parametrize("method", ("sph",) + LINEAR_ONLY + ("exact",))
-def test_absorption_is_refused_by_every_method(method):
-    scene = _with_physics("piston-1d", {"absorption": THERMOVISCOUS})
+@pytest.mark.parametrize("method", ("fdtd-staggered", "kwave", "pypde"))
+def test_absorption_is_refused_by_every_method_without_it(method):
+    # sph and fdtd simulate thermoviscous absorption; exact has the decaying standing mode
+    scene = _with_physics("standing-mode-1d", {"absorption": THERMOVISCOUS})
     err = _refusal(method, scene)
     assert err.key == "physics.absorption.model" and err.value == "thermoviscous"
-    assert "methods that can: none" in err.allowed and err.source == "piston-1d+physics.toml"
+    assert "methods that can: sph, fdtd, exact." in err.allowed
+    assert err.source == "standing-mode-1d+physics.toml"
+    assert methods.simulated_effects("sph", scene) == ("nonlinear", "absorption")
+    assert methods.simulated_effects("exact", scene) == ("absorption",)
 
 
 def test_sph_simulates_the_nonlinear_scene():
     scene = load_scene(SCENES / "piston-shock-20.toml")
     methods.refuse_unsimulated("sph", scene)
-    assert methods.simulated_effects("sph", scene) == ("nonlinear",)
+    assert methods.simulated_effects("sph", scene) == ("nonlinear", "absorption")
 
 
 def test_plugin_without_simulates_simulates_nothing_declared(monkeypatch):
@@ -77,13 +81,17 @@ def test_plugin_without_simulates_simulates_nothing_declared(monkeypatch):
 @pytest.mark.parametrize("name, kind", [
     ("standing-mode-1d", "standing_mode"), ("pulse-2d", "box_modal"),
     ("two-media-z2", "interface")])
-@pytest.mark.parametrize("physics, key", [
-    ({"nonlinear": True}, "physics.nonlinear"),
-    ({"absorption": THERMOVISCOUS}, "physics.absorption.model")])
-def test_exact_refuses_effects_its_kind_leaves_out(name, kind, physics, key):
-    err = _refusal("exact", _with_physics(name, physics))
-    assert err.key == key and f"its exact kind {kind!r} is " in err.allowed
-    assert ("no lossy exact solution" in err.allowed) == (key != "physics.nonlinear")
+def test_exact_refuses_nonlinearity_its_kind_leaves_out(name, kind):
+    err = _refusal("exact", _with_physics(name, {"nonlinear": True}))
+    assert err.key == "physics.nonlinear" and f"its exact kind {kind!r} is " in err.allowed
+
+
+@pytest.mark.parametrize("name", ["pulse-2d", "two-media-z2", "piston-1d"])
+def test_exact_refuses_absorption_but_on_a_standing_mode(name):
+    err = _refusal("exact", _with_physics(name, {"absorption": THERMOVISCOUS}))
+    assert err.key == "physics.absorption" and "absorption with this scene" in err.allowed
+    assert "supported: profile = 'standing_mode' in one medium without pistons" in err.allowed
+    assert "or a gas at rest" in err.allowed
 
 
 @pytest.mark.parametrize("name, edit, reason", [
@@ -92,7 +100,7 @@ def test_exact_refuses_effects_its_kind_leaves_out(name, kind, physics, key):
     ("suction-2d", {}, "a withdrawing step (sources[0].v0 = -10) makes a centred rarefaction"),
     ("piston-shock-20", {"end": 3e-4}, "the shock (S = 388.818 m/s) reaches the far wall at "
                                        "t = 0.00025719 s"),
-    ("piston-1d", {"absorption": True}, "no lossy exact solution")])
+    ("piston-1d", {"absorption": True}, "absorption with this scene")])
 def test_exact_piston_refuses_where_no_large_amplitude_solution_holds(name, edit, reason):
     data = tomllib.loads((SCENES / f"{name}.toml").read_text())
     if "end" in edit:

@@ -19,11 +19,12 @@ def kind(scene):
     absorption = scene.physics.absorption
     if absorption is not None:
         # the lossless solutions below would silently ignore the declared losses
-        if prof != "standing_mode" or scene.media or scene.pistons:
+        at_rest = prof == "rest" and not scene.pistons        # stays at rest, losses or not
+        if not at_rest and (prof != "standing_mode" or scene.media or scene.pistons):
             _fail(scene, "physics.absorption", absorption.model,
                   "absorption with this scene (supported: profile = 'standing_mode' in one "
-                  "medium without pistons)")
-        if absorption.model != "thermoviscous":
+                  "medium without pistons, or a gas at rest)")
+        if absorption.model != "thermoviscous" and not at_rest:
             _fail(scene, "physics.absorption.model", absorption.model,
                   "power-law absorption (supported: model = 'thermoviscous')")
     if scene.media:
