@@ -246,3 +246,32 @@ def growth_rate(t, values):
     if ok.sum() < 2:
         return np.nan
     return float(np.polyfit(t[ok], values[ok], 1)[0])
+
+
+# ---------------------------------------------------------------- sine fits
+def fit_sine_phase(theta, f):
+    """Least-squares fit of f ~ A' sin(theta + phi) at given phases theta (N,): (A', phi).
+
+    Linear in (a, b) = A' (cos phi, sin phi) on the basis sin theta, cos theta, so the fit is
+    one 2 x 2 solve and exact (to rounding) for data of that form; phi in (-pi, pi].
+    For a travelling wave theta = k.x - omega t: phi > 0 is a wave that lags behind the exact one
+    (slower), phi / (2 pi) the lag as a fraction of a wavelength (docs/exact-solutions.md)."""
+    theta, f = _pair(theta, f)
+    if theta.size < 2:
+        raise ValueError("a sine fit needs at least 2 points")
+    basis = np.stack([np.sin(theta), np.cos(theta)], axis=1)
+    (a, b), *_ = np.linalg.lstsq(basis, f, rcond=None)
+    return float(np.hypot(a, b)), float(np.arctan2(b, a))
+
+
+def unwrap_phase_series(times, phases):
+    """Phases (T,) measured modulo 2 pi at increasing times (T,), unwrapped on the assumption
+    that the true phase error grows linearly in time: each is taken nearest to the previous
+    one scaled by t_n / t_{n-1} (the first as measured, in (-pi, pi])."""
+    t = np.asarray(times, dtype=float)
+    raw = np.asarray(phases, dtype=float)
+    out = raw.copy()
+    for n in range(1, len(raw)):
+        guess = out[n - 1] * (t[n] / t[n - 1] if t[n - 1] > 0 else 1.0)
+        out[n] = guess + (raw[n] - guess + np.pi) % (2 * np.pi) - np.pi
+    return out

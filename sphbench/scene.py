@@ -19,6 +19,11 @@ gives rho0, u0, c, Z = rho0 c and K = rho0 c^2 at any points.
 Profile "plane_pulse": a Gaussian plane wave travelling along one axis, p = A exp(-((x_a -
 center) / width)^2), v_a = direction p / Z(x) (keys `axis` (default "x"), `center` (the
 coordinate along that axis), `width`, `amplitude` [Pa], `direction` = 1 or -1 (default 1)).
+
+Profile "travelling_wave": a plane sine wave of a periodic box, p = A sin(k.(x - lower)),
+v = p / (rho0 c) k / |k|, k_d = 2 pi m_d / L_d (keys `amplitude` [Pa], `mode` = integer
+wavenumbers m_d per axis, not all zero); every wall must be periodic and [[media]] are refused
+(one medium: the exact solution is p = A sin(k.(x - lower) - omega t), docs/exact-solutions.md).
 """
 from __future__ import annotations
 
@@ -34,7 +39,7 @@ from .toml_tables import Table, read_toml
 AXES = "xyz"
 WALL_TYPES = ("rigid", "piston", "periodic")
 PROFILES = ("rest", "gaussian_velocity", "gaussian_pressure", "standing_mode",
-            "plane_pulse")
+            "plane_pulse", "travelling_wave")
 P0_MATCH = 1e-9        # relative p0 mismatch allowed between media
 HISTORIES = ("step", "sine")
 MAX_TRANSITS = 1e4     # time.end over the sound transit time above which a scene is warned about
@@ -146,7 +151,18 @@ class Initial:
             p = prm["amplitude"] * np.exp(-((x[:, a] - prm["center"]) / prm["width"]) ** 2)
             # v = p / Z of the local medium: a simple wave in that medium
             v[:, a] = prm["direction"] * p / scene.medium_properties(x)["Z"]
+        elif self.profile == "travelling_wave":
+            k = travelling_wave_vector(scene)
+            p = prm["amplitude"] * np.sin((x - np.asarray(scene.lower)) @ k)
+            # a simple wave along k: v = p / (rho0 c) in the direction of k
+            v = (p / scene.medium.impedance)[:, None] * (k / np.linalg.norm(k))[None, :]
         return v, p
+
+
+def travelling_wave_vector(scene):
+    """Wave vector k (dim,) [1/m] of a 'travelling_wave' scene: k_d = 2 pi m_d / L_d."""
+    mode = scene.initial.params["mode"]
+    return np.array([2.0 * np.pi * m / length for m, length in zip(mode, scene.length)])
 
 
 @dataclass(frozen=True)
@@ -304,6 +320,15 @@ def scene_from_dict(data, source="<scene>"):
         params["direction"] = ini.number("direction", 1, integer=True)
         if params["direction"] not in (1, -1):
             ini.fail("direction", params["direction"], "must be 1 (towards +axis) or -1")
+    elif profile == "travelling_wave":
+        mode = ini.raw("mode")
+        if (not isinstance(mode, list) or len(mode) != dim
+                or not all(isinstance(m, int) and not isinstance(m, bool) for m in mode)
+                or not any(mode)):
+            ini.fail("mode", mode, f"must be a list of {dim} integers (wavenumbers per axis, "
+                                   "any sign), not all zero")
+        params["mode"] = tuple(mode)
+        params["amplitude"] = ini.number("amplitude")
     ini.finish()
 
     wt = root.table("walls")
@@ -314,6 +339,14 @@ def scene_from_dict(data, source="<scene>"):
         if (lo_w == "periodic") != (hi_w == "periodic"):
             wt.fail(f"{AXES[a]}_upper", hi_w, f"periodic walls come in pairs: {AXES[a]}_lower is "
                                                f"{lo_w!r}, so both must be 'periodic' or neither")
+    if profile == "travelling_wave":
+        for side, w in walls.items():
+            if w != "periodic":
+                wt.fail(side, w, "the travelling_wave profile needs periodic walls on every side "
+                              "(allowed: 'periodic'); a wall would reflect it")
+        if media:
+            root.fail("media", len(media), "the travelling_wave profile is a wave of one "
+                                           "medium: leave out [[media]]")
 
     pistons = []
     raw_sources = root.raw("sources", [])

@@ -2,7 +2,8 @@
 
 `kind(scene)` says which solution a scene has; `pressure`, `velocity`, `pressure_history` and
 `energy` dispatch to it. Each solution is one module here: `piston` (linear piston),
-`standing_mode`, `modal` (mode series of a pulse in a rigid/periodic box), `two_media` (a
+`standing_mode`, `travelling_wave` (a plane sine of a periodic box), `modal` (mode series of
+a pulse in a rigid/periodic box), `two_media` (a
 plane pulse crossing into a second medium), and the large-amplitude theory `piston_shock`
 (Rankine-Hugoniot) and `simple_wave` (before the shock forms). The cases, their formulas and
 where each holds: docs/exact-solutions.md. Nothing here imports a method or an analysis.
@@ -18,6 +19,9 @@ from .kinds import kind
 from .piston import piston_pressure, piston_pressure_history, piston_velocity
 from .standing_mode import (standing_mode_energy, standing_mode_pressure,
                             standing_mode_pressure_history, standing_mode_velocity)
+from .travelling_wave import (travelling_wave_density, travelling_wave_energy,
+                              travelling_wave_pressure, travelling_wave_pressure_history,
+                              travelling_wave_velocity)
 
 _MODAL_CACHE = []           # [(scene, c, solution)], most recent last; scenes are not hashable
 _MODAL_CACHE_SIZE = 8
@@ -50,6 +54,8 @@ def pressure(scene, x, t, c=None):
         return piston_pressure(x, t, scene, c)
     if which == "standing_mode":
         return standing_mode_pressure(x, t, scene, c)
+    if which == "travelling_wave":
+        return travelling_wave_pressure(x, t, scene, c)
     if which == "box_modal":
         return modal_solution(scene, c).pressure(as_points(x, scene), t)
     return np.zeros(len(as_points(x, scene)))
@@ -64,6 +70,8 @@ def velocity(scene, x, t, c=None):
         return piston_velocity(x, t, scene, c)
     if which == "standing_mode":
         return standing_mode_velocity(x, t, scene, c)
+    if which == "travelling_wave":
+        return travelling_wave_velocity(x, t, scene, c)
     if which == "box_modal":
         return modal_solution(scene, c).velocity(as_points(x, scene), t)
     return np.zeros(as_points(x, scene).shape)
@@ -73,7 +81,8 @@ def energy(scene, t, c=None):
     """Acoustic energy int p^2 / (2 rho0 c^2) + rho0 |v|^2 / 2 dV of a closed box [J/m^(3-dim)].
 
     'box_modal': Parseval sum of the mode series (constant in time); 'standing_mode': the
-    closed form (A^2 prod_d L_d / (1 + [n_d > 0])) / (2 rho0 c^2); 'interface': the initial
+    closed form (A^2 prod_d L_d / (1 + [n_d > 0])) / (2 rho0 c^2); 'travelling_wave':
+    A^2 V / (2 rho0 c^2); 'interface': the initial
     pulse's, which the crossing conserves; 'rest': 0. A piston does work on the gas, so its
     scenes are refused.
     """
@@ -87,6 +96,8 @@ def energy(scene, t, c=None):
         return modal_solution(scene, c).energy(t)
     if which == "standing_mode":
         return standing_mode_energy(scene, c)
+    if which == "travelling_wave":
+        return travelling_wave_energy(scene, c)
     return 0.0
 
 
@@ -100,6 +111,8 @@ def pressure_history(scene, point, times, c=None):
         return piston_pressure_history(point, times, scene, c)
     if which == "standing_mode":
         return standing_mode_pressure_history(point, times, scene, c)
+    if which == "travelling_wave":
+        return travelling_wave_pressure_history(point, times, scene, c)
     if which == "box_modal":
         pts = np.asarray(point, dtype=float).reshape(1, scene.dim)
         return modal_solution(scene, c).pressure_history(pts, times)[:, 0]

@@ -11,9 +11,9 @@ def _fail(scene, key, value, why):
 
 
 def kind(scene):
-    """'piston', 'standing_mode', 'box_modal', 'rest' or 'interface' (a plane pulse crossing
-    into one [[media]] box: `sphbench.exact.two_media`); ConfigError if there is no exact
-    solution for this scene."""
+    """'piston', 'standing_mode', 'travelling_wave', 'box_modal', 'rest' or 'interface' (a
+    plane pulse crossing into one [[media]] box: `sphbench.exact.two_media`); ConfigError if
+    there is no exact solution for this scene."""
     prof = scene.initial.profile
     if scene.media:
         two_media.geometry(scene)        # ConfigError naming the key that rules it out
@@ -45,6 +45,8 @@ def kind(scene):
                   f"a standing mode with mode[{a}] = {mode[a]} between {lo!r} and {hi!r} walls "
                   "(each axis needs rigid walls, or periodic walls and an even mode number)")
         return "standing_mode"
+    if prof == "travelling_wave":
+        return "travelling_wave"        # the scene's checks: every wall periodic, one medium
     if prof in ("gaussian_velocity", "gaussian_pressure"):
         for side, wall in scene.walls.items():
             if wall not in ("rigid", "periodic"):
@@ -54,6 +56,6 @@ def kind(scene):
     if prof == "rest":
         return "rest"
     _fail(scene, "initial.profile", prof, f"profile {prof!r} (supported: 'rest', "
-                                          "'standing_mode', 'gaussian_pressure', "
+                                          "'standing_mode', 'travelling_wave', 'gaussian_pressure', "
                                           "'gaussian_velocity', or 'rest' with one piston on "
                                           "axis 0)")

@@ -69,6 +69,8 @@ def probe_times(scene, c=None):
         omega = mode_parameters(scene, c)[2]
         if omega > 0:
             scales.append(2 * np.pi / omega)
+    if scene.initial.profile == "travelling_wave":
+        scales.append(exact.travelling_wave.period(scene, c))
     if scene.initial.profile in ("gaussian_velocity", "gaussian_pressure"):
         scales.append(10.0 * scene.initial.params["width"] / c)   # >= 10 samples per w / c
     n = max(MIN_PROBE_SAMPLES, math.ceil(100 * scene.t_end / min(scales)) + 1)

@@ -18,6 +18,7 @@ import pandas as pd
 
 from ..errors import ConfigError
 from ..result import Result, RunWriter, Snapshot
+from ..scene import travelling_wave_vector
 from ..settings import Option
 from .common import (AXES, UnstableSolveError, line_samples, plan_steps, progress_bar,
                      raise_unstable, sound_speed, whole_cells, grid_estimate, steps_to)
@@ -271,6 +272,12 @@ def velocity_divergence(scene, x, dx=None):
         amp = np.asarray(prm["amplitude"])
         g = np.exp(-np.sum(((x - center) / width) ** 2, axis=1))
         return -2.0 * g * ((x - center) @ amp) / width ** 2
+    if prof == "travelling_wave":
+        # w = A / Z sin(k.xi) k / |k|  ->  div w = A |k| / Z cos(k.xi)
+        k = travelling_wave_vector(scene)
+        xi = x - np.asarray(scene.lower)
+        return (prm["amplitude"] * np.linalg.norm(k) / scene.medium.impedance
+                * np.cos(xi @ k))
     # unknown profile: fourth-order central difference of the profile function
     h = 1e-3 * (dx if dx else min(scene.length) / 100.0)
     div = np.zeros(len(x))

@@ -38,7 +38,7 @@ def stability_limit(scene, settings):
     vmax = max([abs(p.v0) for p in scene.pistons] + [0.0])
     if scene.initial.profile == "gaussian_velocity":
         vmax = max(vmax, max(abs(a) for a in scene.initial.params["amplitude"]))
-    if scene.initial.profile == "plane_pulse":        # v = p / Z
+    if scene.initial.profile in ("plane_pulse", "travelling_wave"):        # v = p / Z
         vmax = max(vmax, abs(scene.initial.params["amplitude"])
                    / min(m.impedance for m in scene.all_media))
     return CFL * h / (scene.c_max + vmax)      # c_max: the fastest of the [[media]]
