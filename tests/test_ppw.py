@@ -1,0 +1,248 @@
+"""The travelling wave of a periodic box (profile "travelling_wave", exact/travelling_wave.py),
+the sine fit and the ppw study (analyses/ppw.py, studies/ppw-reduced.toml: 1-D, 8, 16 and 32
+points per wavelength, one wavelength).
+
+Measured on the reduced study (phase error after one wavelength, rad; > 0: lagging):
+fdtd 0.4715, 0.1213, 0.03044 (orders 1.96, 1.99); fdtd-staggered 0.1287, 0.03109, 0.007660
+(2.05, 2.02); pypde 0.1676, 0.04083, 0.01012 (2.04, 2.01); kwave below 1.3e-15 with the
+amplitude within 4e-16. SPH against the lattice dispersion relation with the integrator's step
+map (analyses/_sph_phase.py): measured / predicted 0.9994 ... 1.0018 for the background-
+subtracted families (leapfrog and verlet, cubic and Wendland C2, corrected or not), and the
+leapfrog's amplitude growth 7.044e-3 / 1.568e-3 / 2.280e-4 against 7.057e-3 / 1.569e-3 /
+2.280e-4 predicted; the paper's full-pressure family 0.985 ... 1.072 (the p0 terms of the
+lattice, modelled with the mechanical-oscillator step).
+"""
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sphbench import exact, metrics
+from sphbench.analyses import ppw
+from sphbench.errors import ConfigError
+from sphbench.scene import load_scene, scene_from_dict
+from sphbench.toml_tables import read_toml
+from study_tables import study_table
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ROOT / "studies" / "scenes"
+SPH_BG_TOL = 0.005          # |measured / predicted - 1|, background subtraction (max 0.0018)
+SPH_FULL_TOL = 0.10         # the same, full pressure (max 0.072)
+
+
+def _scene(dim):
+    return load_scene(SCENES / f"travelling-wave-{dim}d.toml")
+
+
+# ------------------------------------------------------------------ exact solution
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_exact_solution_satisfies_linear_acoustics(dim):
+    """Central differences in t and x: p_t + rho0 c^2 div v = 0, rho0 v_t + grad p = 0,
+    rho' = p' / c^2; and the scene's initial fields are the solution at t = 0."""
+    sc = _scene(dim)
+    c, rho0 = sc.medium.c, sc.medium.rho0
+    rng = np.random.default_rng(dim)
+    x = rng.uniform(0.0, 0.1, (50, dim))
+    t = 0.37 * sc.t_end
+    dt, dx = 1e-3 * exact.travelling_wave.period(sc), 1e-3 * exact.travelling_wave.wavelength(sc)
+    p_t = (exact.pressure(sc, x, t + dt) - exact.pressure(sc, x, t - dt)) / (2 * dt)
+    v_t = (exact.velocity(sc, x, t + dt) - exact.velocity(sc, x, t - dt)) / (2 * dt)
+    div, grad = np.zeros(len(x)), np.zeros((len(x), dim))
+    for a in range(dim):
+        e = np.zeros(dim)
+        e[a] = dx
+        div += (exact.velocity(sc, x + e, t)[:, a] - exact.velocity(sc, x - e, t)[:, a]) / (2 * dx)
+        grad[:, a] = (exact.pressure(sc, x + e, t) - exact.pressure(sc, x - e, t)) / (2 * dx)
+    scale = sc.initial.params["amplitude"] * 2 * math.pi / exact.travelling_wave.period(sc)
+    # second-order differences at 1e-3 of a period / wavelength: residual ~ 1.6e-6 of the terms
+    assert np.max(np.abs(p_t + rho0 * c ** 2 * div)) < 1e-5 * scale
+    assert np.max(np.abs(rho0 * v_t + grad)) < 1e-5 * scale / c
+    assert np.max(np.abs(p_t)) > 0.5 * scale                 # the terms themselves are O(1)
+    np.testing.assert_allclose(exact.travelling_wave.travelling_wave_density(x, t, sc),
+                               exact.pressure(sc, x, t) / c ** 2, rtol=1e-14)
+    v0, p0 = sc.initial.fields(x, sc)
+    np.testing.assert_allclose(p0, exact.pressure(sc, x, 0.0), atol=1e-14)
+    np.testing.assert_allclose(v0, exact.velocity(sc, x, 0.0), atol=1e-16)
+    assert exact.kind(sc) == "travelling_wave" and sc.t_end == pytest.approx(
+        100 * exact.travelling_wave.period(sc), rel=1e-11)
+
+
+def test_exact_energy_history_and_wave_vector():
+    sc = _scene(2)
+    k = exact.travelling_wave.wave_parameters(sc)[1]
+    np.testing.assert_allclose(k, 2 * np.pi * np.array([2, 1]) / 0.1, rtol=1e-15)
+    n = 200          # midpoint rule: exact for a trigonometric polynomial of this degree
+    g = (np.arange(n) + 0.5) * 0.1 / n
+    x = np.stack([a.ravel() for a in np.meshgrid(g, g, indexing="ij")], axis=1)
+    t = 0.3 * exact.travelling_wave.period(sc)
+    p, v = exact.pressure(sc, x, t), exact.velocity(sc, x, t)
+    rho0, c = sc.medium.rho0, sc.medium.c
+    e = np.sum(p ** 2 / (2 * rho0 * c ** 2) + 0.5 * rho0 * np.sum(v ** 2, axis=1)) * (0.1 / n) ** 2
+    assert e == pytest.approx(exact.energy(sc, t), rel=1e-12)
+    times = np.linspace(0, sc.t_end, 7)
+    np.testing.assert_allclose(exact.pressure_history(sc, x[17], times),
+                               [exact.pressure(sc, x[17:18], tt)[0] for tt in times], atol=1e-14)
+
+
+# ------------------------------------------------------------------ validation
+def _wave(**initial):
+    data = read_toml(SCENES / "travelling-wave-1d.toml", "scene")
+    data["initial"] = {"profile": "travelling_wave", "amplitude": 1.0, "mode": [1], **initial}
+    return data
+
+
+@pytest.mark.parametrize("initial, key", [
+    ({"mode": [1, 0]}, "initial.mode"),            # one wavenumber per axis
+    ({"mode": [0]}, "initial.mode"),               # not all zero
+    ({"mode": [1.5]}, "initial.mode"),             # integers
+    ({"mode": 1}, "initial.mode"),                 # a list
+    ({"amplitude": "big"}, "initial.amplitude"),
+    ({"center": 0.05}, "initial.center"),          # unknown key for this profile
+])
+def test_bad_profile_keys_are_refused(initial, key):
+    with pytest.raises(ConfigError) as err:
+        scene_from_dict(_wave(**initial), "wave.toml")
+    assert err.value.key == key and err.value.source == "wave.toml"
+    data = _wave()
+    del data["initial"]["amplitude"]
+    with pytest.raises(ConfigError) as err:
+        scene_from_dict(data, "wave.toml")
+    assert err.value.key == "initial.amplitude"
+
+
+def test_travelling_wave_needs_periodic_walls_and_one_medium():
+    data = _wave()
+    data["walls"] = {"x_lower": "rigid", "x_upper": "rigid"}
+    with pytest.raises(ConfigError) as err:
+        scene_from_dict(data, "wave.toml")
+    assert err.value.key == "walls.x_lower" and "periodic" in err.value.allowed
+    data = _wave()
+    data["media"] = [{"lower": [0.05], "upper": [0.1], "rho0": 2.0, "u0": 253300.0 / 2}]
+    with pytest.raises(ConfigError) as err:
+        scene_from_dict(data, "wave.toml")
+    assert err.value.key == "media" and "one medium" in err.value.allowed
+
+
+def test_ppw_analysis_refuses_other_scenes(tmp_path):
+    (tmp_path / "scenes").mkdir()
+    (tmp_path / "scenes" / "s.toml").write_text(
+        (SCENES / "standing-mode-1d.toml").read_text())
+    (tmp_path / "st.toml").write_text('[study]\nscene = "scenes/s.toml"\nanalysis = "ppw"\n'
+                                      '[[series]]\nlabel = "f"\nmethod = "fdtd"\n'
+                                      'settings = { dx = 0.01 }\n')
+    from sphbench.study.load import load_study
+    with pytest.raises(ConfigError) as err:
+        load_study(tmp_path / "st.toml")
+    assert "travelling_wave" in err.value.allowed
+
+
+# ------------------------------------------------------------------ the fit
+def test_fit_recovers_phase_and_amplitude_exactly():
+    rng = np.random.default_rng(3)
+    theta = rng.uniform(-40, 40, 37)
+    for amp, phi in [(0.93, 0.37), (1.2, -2.9), (1e-3, math.pi - 1e-9), (5.0, 0.0)]:
+        a, p = metrics.fit_sine_phase(theta, amp * np.sin(theta + phi))
+        assert a == pytest.approx(amp, rel=1e-13) and p == pytest.approx(phi, abs=1e-12)
+    # on a travelling-wave scene: the shifted, scaled exact field at the method's points
+    sc = _scene(3)
+    x = rng.uniform(0.0, 0.1, (64, 3))
+    t = 7.0 * exact.travelling_wave.period(sc)
+    p = 0.8 * np.sin(exact.travelling_wave.phase(sc, x, t) + 0.25)
+    a, phi = metrics.fit_sine_phase(exact.travelling_wave.phase(sc, x, t), p)
+    assert a == pytest.approx(0.8, rel=1e-12) and phi == pytest.approx(0.25, abs=1e-11)
+
+
+def test_unwrap_follows_a_linearly_growing_phase():
+    t = np.array([0.25, 0.5, 1, 2, 3, 5, 7, 10, 14, 20, 30, 50, 70, 100.0])
+    true = 0.9 * t                                      # 90 rad after 100 wavelengths
+    wrapped = (true + np.pi) % (2 * np.pi) - np.pi
+    np.testing.assert_allclose(metrics.unwrap_phase_series(t, wrapped), true, atol=1e-12)
+
+
+def test_needed_ppw_is_the_smallest_from_which_every_finer_stays_inside():
+    ppws = np.array([4, 8, 16, 32, 64.0])
+    assert ppw.needed_ppw(ppws, [1.0, 0.01, 0.2, 0.01, 0.001], 0.05) == (3, 4)
+    assert ppw.needed_ppw(ppws, [1.0, 0.5, 0.2, 0.1, 0.07], 0.05) == (None, 4)
+    assert ppw.needed_ppw(ppws, [0.01] * 5, 0.05) == (0, 0)
+
+
+# ------------------------------------------------------------------ the reduced study
+REDUCED = ROOT / "studies" / "ppw-reduced.toml"
+
+
+@pytest.fixture(scope="module")
+def table(tmp_path_factory):
+    return study_table(REDUCED, tmp_path_factory.mktemp("ppw") / "c")
+
+
+@pytest.fixture(scope="module")
+def long(table):
+    return ppw.long_table(table)
+
+
+def _fam(long, name):
+    g = long[long.family == name].sort_values("ppw")
+    assert len(g) == 3 and (g.distance_wavelengths == 1).all()
+    return g
+
+
+@pytest.mark.parametrize("name", ["fdtd", "fdtd-staggered", "pypde"])
+def test_grid_phase_error_converges_at_second_order(long, name):
+    g = _fam(long, name)
+    np.testing.assert_allclose(g.ppw, [8, 16, 32], rtol=1e-9)
+    order = metrics.observed_order(1.0 / g.ppw.to_numpy(), g.phase_rad.to_numpy())
+    assert (g.phase_rad > 0).all()                      # every grid scheme lags
+    assert all(1.9 <= o <= 2.1 for o in order), order
+
+
+def test_kwave_phase_and_amplitude_at_rounding(long):
+    g = _fam(long, "kwave")
+    assert g.phase_rad.abs().max() < 1e-13 and g.amp_rel.abs().max() < 1e-13
+
+
+@pytest.mark.parametrize("name", ["sph-bg", "sph-csph", "sph-csph-verlet",
+                                  "sph-csph-verlet-wendland"])
+def test_sph_phase_error_matches_the_dispersion_relation(long, name):
+    g = _fam(long, name)
+    ratio = g.phase_rad / g.predicted_phase_rad
+    assert np.all(np.abs(ratio - 1) < SPH_BG_TOL), ratio.tolist()
+    if name in ("sph-bg", "sph-csph"):                  # leapfrog: |g| > 1 every step
+        np.testing.assert_allclose(g.amp_rel, g.predicted_amp_rel, rtol=0.01)
+        assert (g.amp_rel > 0).all()
+
+
+def test_sph_full_pressure_phase_follows_the_relation_less_closely(long):
+    g = _fam(long, "sph-paper")
+    ratio = g.phase_rad / g.predicted_phase_rad
+    assert np.all(np.abs(ratio - 1) < SPH_FULL_TOL), ratio.tolist()
+    # without background subtraction the phase error does not converge (long-wave speed error)
+    assert g.phase_rad.iloc[-1] > 0.5 * g.phase_rad.iloc[0]
+
+
+def test_requirements_say_not_reached_with_the_best_error(long):
+    """The reduced study's rows at 1 wavelength and, fabricated by scaling the phase tenfold,
+    at 10: 'not reached' with the best error where due, the PPW where reached."""
+    ten = long.copy()
+    ten["distance_wavelengths"] = 10
+    ten["phase_rad"] = 10 * ten.phase_rad
+    req = ppw.requirements(pd.concat([long, ten], ignore_index=True))
+    assert set(req.distance_wavelengths) == {10}
+    row = req[req.family == "fdtd-staggered"].iloc[0]
+    assert math.isnan(row.ppw_phase_1pct)                  # 0.0766 rad at 32 PPW
+    assert row.phase_note.startswith("not reached (best 0.0766 at PPW 32")
+    assert row.ppw_amp_1pct == pytest.approx(8)            # amplitude within 3e-4 throughout
+    k = req[req.family == "kwave"].iloc[0]
+    assert k.ppw_phase_1pct == pytest.approx(8) and k.ppw_both == pytest.approx(8)
+    assert k.cost_per_wavelength_both_s > 0
+
+
+def test_report_writes_tables_and_figure(table, tmp_path):
+    from sphbench.study.load import load_study
+    ppw.report(load_study(REDUCED), table, {}, tmp_path)
+    for name in ("report.md", "errors.csv", "errors.md", "requirements.csv",
+                 "sph-dispersion.csv", "ppw-phase.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    cmp_ = pd.read_csv(tmp_path / "sph-dispersion.csv")
+    assert len(cmp_) == 15 and cmp_.phase_measured_over_predicted.notna().all()
