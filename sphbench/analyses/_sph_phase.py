@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from ..exact.travelling_wave import wave_parameters
+from ..methods.sph import solver
 from ..methods.sph.theory import dispersion
 
 
@@ -35,7 +36,7 @@ def gradient_moment(kernel, h_over_s, dim, direction):
 def semi_discrete_omega(scene, settings):
     """omega_h [1/s] of the lattice's acoustic branch at the scene's wave vector; nan where the
     theory does not cover the settings (gradient correction with the full pressure)."""
-    amp, k, _ = wave_parameters(scene)
+    k = wave_parameters(scene)[1]
     s, h, kern = settings["spacing"], settings["h"], settings["kernel"]
     form = formulation(settings)
     if settings.get("gradient_correction") and form == "full":
@@ -59,13 +60,20 @@ def step_factor(omega_h, dt, settings):
     return float(np.arccos(1.0 - 0.5 * y * y)), 1.0
 
 
-def predicted_errors(scene, settings, t, steps):
-    """(phase error [rad], amplitude ratio A'/A) after time t reached in `steps` equal steps:
-    phi = (omega - Omega) t (> 0: lagging, as `metrics.fit_sine_phase`), A'/A = |g|^steps."""
+def predicted_errors(scene, settings, t):
+    """(phase error [rad], amplitude ratio A'/A) at the recorded time t, over the run's own
+    step plan (`solver.step_plan`: equal steps inside each interval between recorded times):
+    phi = omega t - sum_i k_i Omega(dt_i) dt_i (> 0: lagging, as `metrics.fit_sine_phase`),
+    A'/A = prod_i |g(dt_i)|^k_i."""
     omega = wave_parameters(scene)[2]
     omega_h = semi_discrete_omega(scene, settings)
-    if not math.isfinite(omega_h) or steps <= 0:
+    if not math.isfinite(omega_h):
         return math.nan, math.nan
-    dt = t / steps
-    angle, radius = step_factor(omega_h, dt, settings)
-    return (omega - angle / dt) * t, radius ** steps
+    turned, log_growth = 0.0, 0.0
+    for stop in solver.step_plan(scene, solver.time_step(scene, settings)):
+        if stop.t > t * (1 + 1e-12):
+            break
+        angle, radius = step_factor(omega_h, stop.dt, settings)
+        turned += stop.steps * angle
+        log_growth += stop.steps * math.log(radius)
+    return omega * t - turned, math.exp(log_growth)

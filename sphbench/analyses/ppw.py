@@ -91,7 +91,6 @@ def case_metrics(case, result, study):
     out = {"dim": scene.dim, "scene": scene.name, "family": case.family, "ppw": lam / res,
            "wavelength_m": lam, "distance_wavelengths": distance,
            "wall_time_per_wavelength_s": wall / distance}
-    steps = result.cost.get("steps", 0)
     for t, n, phi, ratio in fits:
         whole = int(round(n))
         if whole not in DISTANCES or abs(n - whole) > WHOLE:
@@ -101,9 +100,7 @@ def case_metrics(case, result, study):
         out[f"amp_rel_{whole}"] = ratio - 1.0
         out[f"amp_db_{whole}"] = 20 * math.log10(ratio) if ratio > 0 else -math.inf
         if case.method == "sph":
-            # equal steps: the run's steps shared out evenly up to this snapshot
-            k = steps * t / scene.t_end
-            p_phi, p_ratio = _sph_phase.predicted_errors(scene, st, t, k)
+            p_phi, p_ratio = _sph_phase.predicted_errors(scene, st, t)
             out[f"predicted_phase_rad_{whole}"] = p_phi
             out[f"predicted_amp_rel_{whole}"] = p_ratio - 1.0
     return out

@@ -446,11 +446,24 @@ def _kinetic_energy_limit(sysm, rho, u, ke0):
     return 100.0 * ke_scale
 
 
+def time_step(scene, settings):
+    """The largest step of a run: sph.dt, else half the stability limit (and the wall's)."""
+    if settings["dt"] is not None:
+        return settings["dt"]
+    return 0.5 * min(stability_limit(scene, settings), treatment(scene, settings).dt_limit())
+
+
+def step_plan(scene, dt):
+    """The run's `common.Stop`s: equal steps of at most dt inside each interval between
+    recorded times (t = 0 is written before stepping)."""
+    return plan_steps([t for t in scene.snapshots if t > 0] + [scene.t_end], dt,
+                      rel_tol=0.0, abs_tol=1e-9)
+
+
 def run(scene, settings, out_dir=None, progress=False):
     check(scene, settings)
     settings = dict(settings)
-    dt = settings["dt"] if settings["dt"] is not None else 0.5 * min(
-        stability_limit(scene, settings), treatment(scene, settings).dt_limit())
+    dt = time_step(scene, settings)
     settings["dt_used"] = dt
     sysm = ParticleSystem(scene, settings)
     compile_time = warmup(scene, settings, sysm.parts.n)
@@ -482,9 +495,7 @@ def run(scene, settings, out_dir=None, progress=False):
     ke_limit = _kinetic_energy_limit(sysm, rho, u, diag_rows[0]["kinetic_energy"])
     interval = settings["guard_interval"]
     steps = 0
-    # equal steps inside each interval between recorded times (t = 0 is written above)
-    schedule = plan_steps([t for t in scene.snapshots if t > 0] + [scene.t_end], dt,
-                          rel_tol=0.0, abs_tol=1e-9)
+    schedule = step_plan(scene, dt)
     total = sum(stop.steps for stop in schedule)
     bar = progress_bar(progress, total, f"sph {scene.name}", leave=False)
     movable = ~sysm.fixed
