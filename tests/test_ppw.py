@@ -246,3 +246,27 @@ def test_report_writes_tables_and_figure(table, tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     cmp_ = pd.read_csv(tmp_path / "sph-dispersion.csv")
     assert len(cmp_) == 15 and cmp_.phase_measured_over_predicted.notna().all()
+
+
+def test_sph_phase_unwrapped_over_ten_wavelengths_matches_the_prediction():
+    """Background-subtracted leapfrog SPH at 8 PPW carried 10 wavelengths (the scene's own
+    snapshots up to 10): the phase error passes 2 pi (9.148 rad measured, 9.147 predicted) and
+    the unwrapped fit follows the prediction to 0.05 % (measured 0.015 %); the leapfrog's
+    amplitude growth (7.53 %) to 0.1 % (measured 0.03 %)."""
+    from sphbench import methods
+    from sphbench.analyses import _sph_phase
+    from sphbench.settings import resolve
+    data = read_toml(SCENES / "travelling-wave-1d.toml", "scene")
+    period = exact.travelling_wave.period(_scene(1))
+    data["time"]["end"] = float(f"{10 * period:.12g}")
+    data["record"]["snapshots"] = [t for t in data["record"]["snapshots"]
+                                   if t <= data["time"]["end"]]
+    sc = scene_from_dict(data, "wave-10.toml")
+    st = resolve("sph", [("test", {"spacing": 0.0125, "h": 0.0125 * 4 / 3,
+                                   "integrator": "leapfrog", "background_pressure": True})])
+    result = methods.get("sph").run(sc, st)
+    t, n, phi, ratio = ppw.fitted_errors(sc, result.snapshots)[-1]
+    assert n == pytest.approx(10, abs=1e-9)
+    p_phi, p_ratio = _sph_phase.predicted_errors(sc, st, t)
+    assert phi > 2 * math.pi and phi == pytest.approx(p_phi, rel=5e-4)
+    assert ratio - 1 == pytest.approx(p_ratio - 1, rel=1e-3)

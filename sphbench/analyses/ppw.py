@@ -39,7 +39,8 @@ DISTANCES = (1, 10, 100)             # wavelengths travelled at which errors are
 PHASE_TOL = 2 * math.pi / 100        # rad: 1 % of a wavelength
 AMPLITUDE_TOL = 0.01                 # |A'/A - 1|: 1 % (20 log10(1.01) = 0.086 dB)
 WHOLE = 1e-6                         # |t / T - N| below this: the snapshot is N wavelengths
-FLOOR = 1e-12                        # errors below it are plotted at it (rounding, log axes)
+ROUNDING = 1e-10                     # rad: a phase error below it is rounding (k-Wave), drawn
+                                     # at the bottom of the log axes
 
 
 def check_study(study):
@@ -188,30 +189,44 @@ def sph_comparison(long):
     return out.reset_index(drop=True)
 
 
+def _plotted(values, bottom):
+    """|values| with those at rounding (< ROUNDING) drawn at `bottom` (log axes)."""
+    v = np.abs(np.asarray(values, dtype=float))
+    return np.where(v < ROUNDING, bottom, v)
+
+
 def _figure(long, out_dir):
     dims = sorted(long.dim.unique()) if not long.empty else [1]
     dists = sorted(long.distance_wavelengths.unique()) if not long.empty else [1]
-    fig, axes = plt.subplots(len(dims), len(dists), figsize=(5.5 * len(dists), 4.5 * len(dims)),
+    fig, axes = plt.subplots(len(dims), len(dists), figsize=(5.0 * len(dists), 4.2 * len(dims)),
                              squeeze=False)
-    colours = {f: f"C{i % 10}" for i, f in enumerate(dict.fromkeys(long.family))} \
-        if not long.empty else {}
+    families = list(dict.fromkeys(long.family)) if not long.empty else []
+    colours = {f: f"C{i % 10}" for i, f in enumerate(families)}
+    handles = {}
     for i, dim in enumerate(dims):
         for j, n in enumerate(dists):
             ax = axes[i][j]
             sub = long[(long.dim == dim) & (long.distance_wavelengths == n)]
+            above = np.abs(sub.phase_rad)[np.abs(sub.phase_rad) >= ROUNDING]
+            bottom = 0.3 * min(above.min(), PHASE_TOL) if len(above) else PHASE_TOL / 10
             for fam, g in sub.groupby("family", sort=False):
-                ax.loglog(g.ppw, np.maximum(np.abs(g.phase_rad), FLOOR), "o-",
-                          color=colours[fam], label=f"{fam} (measured)")
+                rounding = bool((np.abs(g.phase_rad) < ROUNDING).all())
+                label = f"{fam} (measured)" + (f"; < {ROUNDING:g} rad: drawn at the bottom"
+                                               if rounding else "")
+                (line,) = ax.loglog(g.ppw, _plotted(g.phase_rad, bottom), "o-",
+                                    color=colours[fam], label=label)
+                handles.setdefault(label, line)
                 if g.predicted_phase_rad.notna().any():
-                    ax.loglog(g.ppw, np.maximum(np.abs(g.predicted_phase_rad), FLOOR), "x--",
-                              color=colours[fam], lw=0.9,
-                              label=f"{fam} (dispersion relation)")
-            ax.axhline(PHASE_TOL, color="k", ls=":", lw=0.8,
-                       label="1 % of a wavelength (2 pi / 100 rad)")
+                    label = f"{fam} (dispersion relation + step map)"
+                    (line,) = ax.loglog(g.ppw, _plotted(g.predicted_phase_rad, bottom), "x--",
+                                        color=colours[fam], lw=0.9, ms=7, label=label)
+                    handles.setdefault(label, line)
+            line = ax.axhline(PHASE_TOL, color="k", ls=":", lw=0.8)
+            handles.setdefault("bound: 1 % of a wavelength (2 pi / 100 rad)", line)
+            ax.set_ylim(bottom=0.5 * bottom)
             ax.set_xlabel("points per wavelength, wavelength / (dx or spacing) [-]")
             plural = "s" if n != 1 else ""
-            ax.set_ylabel(f"|phase error| after {n} wavelength{plural} [rad] "
-                          f"(< {FLOOR:g}: at {FLOOR:g})")
+            ax.set_ylabel(f"|phase error| after {n} wavelength{plural} [rad]")
             ax.set_title(f"{dim}-D, {n} wavelength{plural}")
             ppws = np.sort(sub.ppw.unique())
             if len(ppws):
@@ -219,7 +234,8 @@ def _figure(long, out_dir):
                 ax.set_xticklabels([f"{v:.3g}" for v in ppws])
                 ax.minorticks_off()
             ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=6)
+    fig.legend(list(handles.values()), list(handles.keys()), loc="upper center",
+               ncol=3, fontsize=7, bbox_to_anchor=(0.5, 0.0), frameon=False)
     fig.tight_layout()
     save_figure(fig, out_dir / "ppw-phase.png")
 
