@@ -3,9 +3,9 @@ the sine fit and the ppw study (analyses/ppw.py, studies/ppw-reduced.toml: 1-D, 
 points per wavelength, one wavelength).
 
 Measured on the reduced study (phase error after one wavelength, rad; > 0: lagging):
-fdtd 0.4715, 0.1213, 0.03044 (orders 1.96, 1.99); fdtd-staggered 0.1287, 0.03109, 0.007660
-(2.05, 2.02); pypde 0.1676, 0.04083, 0.01012 (2.04, 2.01); kwave below 1.3e-15 with the
-amplitude within 4e-16. SPH against the lattice dispersion relation with the integrator's step
+fdtd 0.4521, 0.1189, 0.03013 (orders 1.93, 1.98); fdtd-staggered 0.1245, 0.03050, 0.007580
+(2.03, 2.01); pypde 0.1676, 0.04083, 0.01012 (2.04, 2.01); kwave below 1e-15 with the
+amplitude within 3e-16. SPH against the lattice dispersion relation with the integrator's step
 map (analyses/_sph_phase.py): measured / predicted 0.9994 ... 1.0018 for the background-
 subtracted families (leapfrog and verlet, cubic and Wendland C2, corrected or not), and the
 leapfrog's amplitude growth 7.044e-3 / 1.568e-3 / 2.280e-4 against 7.057e-3 / 1.569e-3 /
@@ -230,8 +230,9 @@ def test_requirements_say_not_reached_with_the_best_error(long):
     req = ppw.requirements(pd.concat([long, ten], ignore_index=True))
     assert set(req.distance_wavelengths) == {10}
     row = req[req.family == "fdtd-staggered"].iloc[0]
-    assert math.isnan(row.ppw_phase_1pct)                  # 0.0766 rad at 32 PPW
-    assert row.phase_note.startswith("not reached (best 0.0766 at PPW 32")
+    best = ten[ten.family == "fdtd-staggered"].phase_rad.min()      # 0.0758 rad, at 32 PPW
+    assert best > ppw.PHASE_TOL and math.isnan(row.ppw_phase_1pct)
+    assert row.phase_note == f"not reached (best {best:.3g} at PPW 32)"
     assert row.ppw_amp_1pct == pytest.approx(8)            # amplitude within 3e-4 throughout
     k = req[req.family == "kwave"].iloc[0]
     assert k.ppw_phase_1pct == pytest.approx(8) and k.ppw_both == pytest.approx(8)
