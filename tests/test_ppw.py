@@ -271,3 +271,19 @@ def test_sph_phase_unwrapped_over_ten_wavelengths_matches_the_prediction():
     p_phi, p_ratio = _sph_phase.predicted_errors(sc, st, t)
     assert phi > 2 * math.pi and phi == pytest.approx(p_phi, rel=5e-4)
     assert ratio - 1 == pytest.approx(p_ratio - 1, rel=1e-3)
+
+
+def test_a_failed_finer_ppw_breaks_the_needed_ppw():
+    """A case that did not finish (an unstable SPH run) counts as outside the bound: the
+    needed PPW must come from the finer PPW that did finish, and the note names the failure."""
+    rows = [{"dim": 2, "family": "f", "method": "sph", "ppw": p, "distance_wavelengths": 10,
+             "phase_rad": e, "amp_rel": 0.0, "wall_time_per_wavelength_s": 1.0, "status": "ok"}
+            for p, e in ((4, 1.0), (8, 0.01), (32, 0.001))]
+    rows.insert(2, {"dim": 2, "family": "f", "method": "sph", "ppw": 16,
+                    "distance_wavelengths": 10, "phase_rad": math.nan, "amp_rel": math.nan,
+                    "wall_time_per_wavelength_s": math.nan, "status": "unstable"})
+    req = ppw.requirements(pd.DataFrame(rows)).iloc[0]
+    assert req.ppw_phase_1pct == 32 and req.ppw_amp_1pct == 32 and req.ppw_both == 32
+    rows[-1]["phase_rad"] = 0.5
+    req = ppw.requirements(pd.DataFrame(rows)).iloc[0]
+    assert req.phase_note == "not reached (best 0.01 at PPW 8; unstable at PPW 16)"

@@ -107,8 +107,28 @@ def case_metrics(case, result, study):
     return out
 
 
-def long_table(table):
-    """One row per case and distance: dim, family, method, ppw, distance and the errors."""
+def _failed_rows(table, study):
+    """Rows without errors (nan) for the cases that did not finish, at every distance their
+    scene reaches: a failed finer PPW must break a family's 'needed PPW' run of successes."""
+    if study is None or "status" not in table:
+        return []
+    failed = dict(zip(table.series, table.status))
+    rows = []
+    for c in study.cases:
+        if failed.get(c.series, "ok") == "ok":
+            continue
+        reach = c.scene.t_end / tw.period(c.scene)
+        for n in DISTANCES:
+            if n <= reach * (1 + WHOLE):
+                rows.append({"dim": c.scene.dim, "family": c.family, "method": c.method,
+                             "ppw": tw.wavelength(c.scene) / resolution(c.settings),
+                             "distance_wavelengths": n, "status": failed[c.series]})
+    return rows
+
+
+def long_table(table, study=None):
+    """One row per case and distance: dim, family, method, ppw, distance, status and the errors
+    (with `study`: the cases that did not finish too, their errors nan)."""
     ok = table[table.status == "ok"] if "status" in table else table
     rows = []
     for _, r in ok.iterrows():
@@ -122,8 +142,9 @@ def long_table(table):
                          "amp_rel": r[f"amp_rel_{n}"], "amp_db": r[f"amp_db_{n}"],
                          "predicted_phase_rad": r.get(f"predicted_phase_rad_{n}", math.nan),
                          "predicted_amp_rel": r.get(f"predicted_amp_rel_{n}", math.nan),
-                         "wall_time_per_wavelength_s": r.wall_time_per_wavelength_s})
-    out = pd.DataFrame(rows)
+                         "wall_time_per_wavelength_s": r.wall_time_per_wavelength_s,
+                         "status": "ok"})
+    out = pd.DataFrame(rows + _failed_rows(table, study))
     return out.sort_values(["dim", "family", "distance_wavelengths", "ppw"],
                            ignore_index=True) if not out.empty else out
 
@@ -148,9 +169,12 @@ def _requirement(g, column, tol):
         row = g.iloc[need]
         return row.ppw, "", row.wall_time_per_wavelength_s
     if best is None:
-        return math.nan, "not reached (no finite error)", math.nan
+        return math.nan, "not reached (no finished case)", math.nan
     row = g.iloc[best]
-    return math.nan, f"not reached (best {row[column]:.3g} at PPW {row.ppw:.4g})", math.nan
+    failed = g[g[column].isna()]
+    why = (f"; {', '.join(f'{s} at PPW {p:.4g}' for s, p in zip(failed.status, failed.ppw))}"
+           if len(failed) else "")
+    return math.nan, f"not reached (best {row[column]:.3g} at PPW {row.ppw:.4g}{why})", math.nan
 
 
 def requirements(long):
@@ -179,7 +203,7 @@ def requirements(long):
 
 def sph_comparison(long):
     """SPH rows: measured and predicted phase and amplitude errors and their ratio."""
-    sph = long[long.method == "sph"] if not long.empty else long
+    sph = long[(long.method == "sph") & (long.status == "ok")] if not long.empty else long
     if sph.empty:
         return pd.DataFrame()
     out = sph[["dim", "family", "ppw", "distance_wavelengths", "phase_rad",
@@ -249,7 +273,7 @@ def _scene_file(scene):
 def report(study, table, results, out_dir):
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    long = long_table(table)
+    long = long_table(table, study)
     req = requirements(long)
     cmp_ = sph_comparison(long)
     write_table(long, out_dir / "errors")
