@@ -166,6 +166,11 @@ def test_needed_ppw_is_the_smallest_from_which_every_finer_stays_inside():
     assert ppw.needed_ppw(ppws, [1.0, 0.01, 0.2, 0.01, 0.001], 0.05) == (3, 4)
     assert ppw.needed_ppw(ppws, [1.0, 0.5, 0.2, 0.1, 0.07], 0.05) == (None, 4)
     assert ppw.needed_ppw(ppws, [0.01] * 5, 0.05) == (0, 0)
+    # beyond the study: the power law through the two finest PPW
+    need, order = ppw.extrapolated_ppw(ppws, [1.0, 0.5, 0.4, 0.1, 0.025], 0.025 / 4)
+    assert need == pytest.approx(128, rel=1e-12) and order == pytest.approx(2, rel=1e-12)
+    assert math.isnan(ppw.extrapolated_ppw(ppws, [1, 0.5, 0.2, 0.1, 0.2], 0.05)[0])  # grows
+    assert math.isnan(ppw.extrapolated_ppw(ppws, [1, 0.5, 0.2, 0.1, 0.01], 0.05)[0])  # inside
 
 
 # ------------------------------------------------------------------ the reduced study

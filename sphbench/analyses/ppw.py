@@ -13,9 +13,9 @@ dispersion relation and the integrator's step map predict (`_sph_phase`). PPW = 
 Per family and distance (`report`): the PPW needed for |phi| <= PHASE_TOL (1 % of a wavelength)
 and for |A'/A - 1| <= AMPLITUDE_TOL (1 %, 0.087 dB): the smallest PPW of the study at which
 the error is within the bound at that PPW and at every finer one ("not reached" with the best
-error otherwise), and the cost per wavelength travelled there (wall time / distance of the
-whole run). Definitions and the SPH prediction: docs/exact-solutions.md, "Points per
-wavelength".
+error otherwise; then the PPW the power law through the two finest PPW extrapolates to), and
+the cost per wavelength travelled there (wall time / distance of the whole run). Definitions
+and the SPH prediction: docs/exact-solutions.md, "Points per wavelength".
 """
 from __future__ import annotations
 
@@ -38,6 +38,7 @@ from . import _sph_phase  # noqa: E402
 DISTANCES = (1, 10, 100)             # wavelengths travelled at which errors are reported
 PHASE_TOL = 2 * math.pi / 100        # rad: 1 % of a wavelength
 AMPLITUDE_TOL = 0.01                 # |A'/A - 1|: 1 % (20 log10(1.01) = 0.086 dB)
+MIN_ORDER = 0.5                      # extrapolate the needed PPW only from errors falling faster
 WHOLE = 1e-6                         # |t / T - N| below this: the snapshot is N wavelengths
 ROUNDING = 1e-10                     # rad: a phase error below it is rounding (k-Wave), drawn
                                      # at the bottom of the log axes
@@ -177,6 +178,20 @@ def _requirement(g, column, tol):
     return math.nan, f"not reached (best {row[column]:.3g} at PPW {row.ppw:.4g}{why})", math.nan
 
 
+def extrapolated_ppw(ppw, errors, tol):
+    """(PPW at which the power law through the two finest finished PPW reaches tol, its order
+    log(e1 / e2) / log(N2 / N1)); nan where the finest is already inside, or the error does
+    not fall (order below MIN_ORDER)."""
+    ok = np.isfinite(np.asarray(errors, dtype=float))
+    n, e = np.asarray(ppw, dtype=float)[ok], np.abs(np.asarray(errors, dtype=float)[ok])
+    if len(n) < 2 or e[-1] <= tol or e[-1] <= 0 or e[-2] <= 0:
+        return math.nan, math.nan
+    order = math.log(e[-2] / e[-1]) / math.log(n[-1] / n[-2])
+    if order < MIN_ORDER:
+        return math.nan, order
+    return float(n[-1] * (e[-1] / tol) ** (1.0 / order)), order
+
+
 def requirements(long):
     """Per dim, family and distance in (10, 100): the PPW needed for the phase and amplitude
     bounds, their notes and the cost per wavelength at the larger of the two."""
@@ -192,8 +207,10 @@ def requirements(long):
         both = max(p_ppw, a_ppw) if np.isfinite(p_ppw) and np.isfinite(a_ppw) else math.nan
         cost = (g[g.ppw == both].wall_time_per_wavelength_s.iloc[0]
                 if np.isfinite(both) else math.nan)
+        x_ppw, x_order = extrapolated_ppw(g.ppw.to_numpy(), g.phase_rad.to_numpy(), PHASE_TOL)
         rows.append({"dim": dim, "family": fam, "distance_wavelengths": n,
                      "ppw_phase_1pct": p_ppw, "phase_note": p_note,
+                     "ppw_phase_1pct_extrapolated": x_ppw, "phase_order_finest": x_order,
                      "cost_per_wavelength_phase_s": p_cost,
                      "ppw_amp_1pct": a_ppw, "amp_note": a_note,
                      "cost_per_wavelength_amp_s": a_cost,
@@ -292,7 +309,9 @@ def report(study, table, results, out_dir):
               "points at every snapshot, phi unwrapped from snapshot to snapshot (assuming it "
               "grows linearly in time); phi > 0: the wave lags. PPW = wavelength / (dx or "
               "spacing). Needed PPW: the smallest PPW of the study from which the error stays "
-              f"within the bound at every finer PPW; phase bound {PHASE_TOL:.6f} rad (1 % of a "
+              "within the bound at every finer PPW (where none does, ppw_phase_1pct_extrapolated: "
+              "the power law e ~ PPW^-order through the two finest PPW set equal to the bound); "
+              f"phase bound {PHASE_TOL:.6f} rad (1 % of a "
               f"wavelength), amplitude bound |A'/A - 1| <= {AMPLITUDE_TOL:g} "
               f"({20 * math.log10(1 + AMPLITUDE_TOL):.3f} dB). Cost: wall time of the whole run "
               "(without compilation) / wavelengths it travelled. SPH: predicted = the lattice "
