@@ -292,3 +292,16 @@ def test_a_failed_finer_ppw_breaks_the_needed_ppw():
     rows[-1]["phase_rad"] = 0.5
     req = ppw.requirements(pd.DataFrame(rows)).iloc[0]
     assert req.phase_note == "not reached (best 0.01 at PPW 8; unstable at PPW 16)"
+
+
+def test_exact_method_samples_the_wave_with_zero_fitted_error():
+    from sphbench import methods
+    from sphbench.settings import resolve
+    sc = _scene(1)
+    result = methods.get("exact").run(sc, resolve("exact", []))
+    fits = ppw.fitted_errors(sc, result.snapshots)
+    assert len(fits) == len(sc.snapshots) == 14
+    assert max(abs(phi) for _, _, phi, _ in fits) < 1e-12
+    assert max(abs(ratio - 1) for _, _, _, ratio in fits) < 1e-12
+    # probes: at least 100 samples per period over the 100 periods
+    assert len(methods.get("exact").probe_times(sc)) >= 100 * 100
