@@ -171,6 +171,7 @@ def test_needed_ppw_is_the_smallest_from_which_every_finer_stays_inside():
     assert need == pytest.approx(128, rel=1e-12) and order == pytest.approx(2, rel=1e-12)
     assert math.isnan(ppw.extrapolated_ppw(ppws, [1, 0.5, 0.2, 0.1, 0.2], 0.05)[0])  # grows
     assert math.isnan(ppw.extrapolated_ppw(ppws, [1, 0.5, 0.2, 0.1, 0.01], 0.05)[0])  # inside
+    assert math.isnan(ppw.extrapolated_ppw(ppws, [1, 0.5, 0.2, 0.4, -0.1], 0.05)[0])  # crossing
 
 
 # ------------------------------------------------------------------ the reduced study

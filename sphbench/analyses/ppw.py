@@ -180,11 +180,15 @@ def _requirement(g, column, tol):
 
 def extrapolated_ppw(ppw, errors, tol):
     """(PPW at which the power law through the two finest finished PPW reaches tol, its order
-    log(e1 / e2) / log(N2 / N1)); nan where the finest is already inside, or the error does
-    not fall (order below MIN_ORDER)."""
+    log(e1 / e2) / log(N2 / N1)); nan where the finest is already inside, where the error
+    changes sign between them (a zero crossing, e.g. SPH's long-wave speed error taking over:
+    no power law), or where it does not fall (order below MIN_ORDER)."""
     ok = np.isfinite(np.asarray(errors, dtype=float))
-    n, e = np.asarray(ppw, dtype=float)[ok], np.abs(np.asarray(errors, dtype=float)[ok])
+    signed = np.asarray(errors, dtype=float)[ok]
+    n, e = np.asarray(ppw, dtype=float)[ok], np.abs(signed)
     if len(n) < 2 or e[-1] <= tol or e[-1] <= 0 or e[-2] <= 0:
+        return math.nan, math.nan
+    if np.sign(signed[-1]) != np.sign(signed[-2]):
         return math.nan, math.nan
     order = math.log(e[-2] / e[-1]) / math.log(n[-1] / n[-2])
     if order < MIN_ORDER:
