@@ -306,3 +306,8 @@ def test_exact_method_samples_the_wave_with_zero_fitted_error():
     assert max(abs(ratio - 1) for _, _, _, ratio in fits) < 1e-12
     # probes: at least 100 samples per period over the 100 periods
     assert len(methods.get("exact").probe_times(sc)) >= 100 * 100
+    for r in rows:
+        r.update(phase_rad=math.nan, amp_rel=math.nan, status="unstable")
+    req = ppw.requirements(pd.DataFrame(rows)).iloc[0]
+    assert req.phase_note == ("not reached (no finished case: unstable at PPW 4, unstable at "
+                              "PPW 8, unstable at PPW 16, unstable at PPW 32)")

@@ -169,12 +169,12 @@ def _requirement(g, column, tol):
     if need is not None:
         row = g.iloc[need]
         return row.ppw, "", row.wall_time_per_wavelength_s
-    if best is None:
-        return math.nan, "not reached (no finished case)", math.nan
-    row = g.iloc[best]
     failed = g[g[column].isna()]
-    why = (f"; {', '.join(f'{s} at PPW {p:.4g}' for s, p in zip(failed.status, failed.ppw))}"
-           if len(failed) else "")
+    why = ", ".join(f"{s} at PPW {p:.4g}" for s, p in zip(failed.status, failed.ppw))
+    if best is None:
+        return math.nan, f"not reached (no finished case: {why})", math.nan
+    row = g.iloc[best]
+    why = f"; {why}" if why else ""
     return math.nan, f"not reached (best {row[column]:.3g} at PPW {row.ppw:.4g}{why})", math.nan
 
 
