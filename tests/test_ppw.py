@@ -293,6 +293,11 @@ def test_a_failed_finer_ppw_breaks_the_needed_ppw():
     rows[-1]["phase_rad"] = 0.5
     req = ppw.requirements(pd.DataFrame(rows)).iloc[0]
     assert req.phase_note == "not reached (best 0.01 at PPW 8; unstable at PPW 16)"
+    for r in rows:
+        r.update(phase_rad=math.nan, amp_rel=math.nan, status="unstable")
+    req = ppw.requirements(pd.DataFrame(rows)).iloc[0]
+    assert req.phase_note == ("not reached (no finished case: unstable at PPW 4, unstable at "
+                              "PPW 8, unstable at PPW 16, unstable at PPW 32)")
 
 
 def test_exact_method_samples_the_wave_with_zero_fitted_error():
@@ -306,8 +311,3 @@ def test_exact_method_samples_the_wave_with_zero_fitted_error():
     assert max(abs(ratio - 1) for _, _, _, ratio in fits) < 1e-12
     # probes: at least 100 samples per period over the 100 periods
     assert len(methods.get("exact").probe_times(sc)) >= 100 * 100
-    for r in rows:
-        r.update(phase_rad=math.nan, amp_rel=math.nan, status="unstable")
-    req = ppw.requirements(pd.DataFrame(rows)).iloc[0]
-    assert req.phase_note == ("not reached (no finished case: unstable at PPW 4, unstable at "
-                              "PPW 8, unstable at PPW 16, unstable at PPW 32)")
