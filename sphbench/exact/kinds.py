@@ -12,9 +12,9 @@ def _fail(scene, key, value, why):
 
 def kind(scene):
     """'piston', 'standing_mode', 'decaying_mode' (a standing mode in a thermoviscous gas:
-    `sphbench.exact.decaying_mode`), 'box_modal', 'rest' or 'interface' (a plane pulse crossing
-    into one [[media]] box: `sphbench.exact.two_media`); ConfigError if there is no exact
-    solution for this scene."""
+    `sphbench.exact.decaying_mode`), 'travelling_wave', 'box_modal', 'rest' or 'interface' (a
+    plane pulse crossing into one [[media]] box: `sphbench.exact.two_media`); ConfigError if
+    there is no exact solution for this scene."""
     prof = scene.initial.profile
     absorption = scene.physics.absorption
     if absorption is not None:
@@ -57,6 +57,8 @@ def kind(scene):
                   f"a standing mode with mode[{a}] = {mode[a]} between {lo!r} and {hi!r} walls "
                   "(each axis needs rigid walls, or periodic walls and an even mode number)")
         return "standing_mode" if absorption is None else "decaying_mode"
+    if prof == "travelling_wave":
+        return "travelling_wave"        # the scene's checks: every wall periodic, one medium
     if prof in ("gaussian_velocity", "gaussian_pressure"):
         for side, wall in scene.walls.items():
             if wall not in ("rigid", "periodic"):
@@ -66,6 +68,6 @@ def kind(scene):
     if prof == "rest":
         return "rest"
     _fail(scene, "initial.profile", prof, f"profile {prof!r} (supported: 'rest', "
-                                          "'standing_mode', 'gaussian_pressure', "
+                                          "'standing_mode', 'travelling_wave', 'gaussian_pressure', "
                                           "'gaussian_velocity', or 'rest' with one piston on "
                                           "axis 0)")
