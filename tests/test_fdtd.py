@@ -13,6 +13,10 @@ from sphbench.result import load_result
 from sphbench.scene import load_scene, scene_from_dict
 from sphbench.settings import resolve
 
+# Hand-made scenes here are formula and scheme checks (some with a slow gas or a large
+# amplitude to keep numbers simple); the nonlinearity estimate rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 ROOT = Path(__file__).resolve().parents[1]
 PISTON_TOML = ROOT / "studies" / "scenes" / "piston-1d.toml"
 V0 = 2.0e-3

@@ -13,6 +13,10 @@ from sphbench.scene import load_scene, scene_from_dict
 from sphbench.settings import resolve
 from test_fdtd import PISTON_TOML, ROOT, V0, box, tube, walls_all
 
+# Hand-made scenes here are formula and scheme checks (some with a slow gas or a large
+# amplitude to keep numbers simple); the nonlinearity estimate rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 NAME = "fdtd-staggered"
 
 

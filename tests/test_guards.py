@@ -22,6 +22,10 @@ from sphbench.methods.sph import solver as sph
 from sph_helpers import box_scene
 from sphbench.settings import resolve
 
+# Hand-made scenes here are formula and scheme checks (some with a slow gas or a large
+# amplitude to keep numbers simple); the nonlinearity estimate rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 L, DX = 0.02, 1e-3
 GUARD = 5
 FORCE = 3.0                  # dt = FORCE x the stated limit

@@ -19,6 +19,10 @@ from sphbench.result import load_result
 from sphbench.scene import scene_from_dict
 from sphbench.settings import resolve
 
+# Hand-made scenes here are formula and scheme checks (some with a slow gas or a large
+# amplitude to keep numbers simple); the nonlinearity estimate rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 ROOT = Path(__file__).resolve().parents[1]
 MEDIUM = {"gamma": 1.4, "rho0": 1.2, "u0": 1.0 / 0.56}       # c = 1 m/s
 EXACT_TOL = 1e-12        # measured: <= 3e-15 (pressure), 1.5e-14 (velocity) relative

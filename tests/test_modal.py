@@ -15,6 +15,10 @@ from sphbench.exact import modal
 from sphbench.methods import exact as exact_method
 from sphbench.scene import scene_from_dict
 
+# Hand-made scenes here are formula and scheme checks (some with a slow gas or a large
+# amplitude to keep numbers simple); the nonlinearity estimate rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 GAMMA = 1.4
 PAPER_C = 376.63
 PAPER_SNAPS = (0.053e-3, 0.1e-3, 0.2e-3, 0.4e-3)

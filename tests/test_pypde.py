@@ -17,6 +17,10 @@ from sphbench.result import load_result
 from sphbench.scene import scene_from_dict
 from sphbench.settings import resolve
 
+# Hand-made scenes here are formula and scheme checks (some with a slow gas or a large
+# amplitude to keep numbers simple); the nonlinearity estimate rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 C1_U0 = 1.0 / 0.56          # gamma = 1.4: c = sqrt(gamma (gamma - 1) u0) = 1
 
 

@@ -8,6 +8,10 @@ from sphbench.methods import pypde
 from sphbench.result import load_result
 from test_pypde import box, settings
 
+# Hand-made scenes here are formula and scheme checks (some with a slow gas or a large
+# amplitude to keep numbers simple); the nonlinearity estimate rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 
 def test_numba_backend_equals_numpy_and_reports_compile_time_apart(tmp_path):
     scene = box(1, (1,), 0.3, snapshots=[0.1, 0.3])

@@ -22,6 +22,10 @@ import pytest
 from sphbench.methods.sph import solver
 from sph_helpers import box_scene, sph_settings
 
+# Hand-made scenes here are formula and scheme checks (some with a slow gas or a large
+# amplitude to keep numbers simple); the nonlinearity estimate rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 
 def _energy_error(dim, walls, dt, bg=False):
     steps = int(round(1000 * 5e-7 / dt))

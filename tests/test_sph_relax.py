@@ -29,6 +29,10 @@ from sphbench.methods.sph.terms import select_terms
 from sphbench.scene import load_scene
 from sph_helpers import box_scene, sph_settings
 
+# Hand-made scenes here are formula and scheme checks (some with a slow gas or a large
+# amplitude to keep numbers simple); the nonlinearity estimate rightly warns about them.
+pytestmark = pytest.mark.filterwarnings("ignore::sphbench.errors.SceneWarning")
+
 ROOT = Path(__file__).resolve().parents[1]
 T1 = 5.3e-5
 

@@ -36,6 +36,12 @@ from .common import (AXES, PERIODIC, UnstableSolveError, WallVelocities, cell_me
 # div v in the momentum equation; it stays linear)
 SIMULATES = ("absorption",)
 
+
+def simulates(scene):
+    """SIMULATES for this scene: absorption only as the thermoviscous model (no power law)."""
+    ab = scene.physics.absorption
+    return SIMULATES if ab is None or ab.model == "thermoviscous" else ()
+
 # how a scene is discretised with this method: `sphbench settings --method fdtd`
 SETTINGS = (
     Option("dx", "number", doc="grid spacing [m]", positive=True),

@@ -7,4 +7,11 @@ from .solver import check, run
 # compressible ones; absorption: thermoviscous, physical viscosity and heat conduction)
 SIMULATES = ("nonlinear", "absorption")
 
-__all__ = ["SETTINGS", "SIMULATES", "check", "estimate", "run"]
+
+def simulates(scene):
+    """SIMULATES for this scene: absorption only as the thermoviscous model (no power law)."""
+    ab = scene.physics.absorption
+    return SIMULATES if ab is None or ab.model == "thermoviscous" else ("nonlinear",)
+
+
+__all__ = ["SETTINGS", "SIMULATES", "check", "estimate", "run", "simulates"]
