@@ -258,6 +258,8 @@ def _figure(long, out_dir):
                 rounding = bool((np.abs(g.phase_rad) < ROUNDING).all())
                 label = f"{fam} (measured)" + (f"; < {ROUNDING:g} rad: drawn at the bottom"
                                                if rounding else "")
+                if g.phase_rad.isna().all():
+                    label = f"{fam}: no case finished ({', '.join(sorted(set(g.status)))})"
                 (line,) = ax.loglog(g.ppw, _plotted(g.phase_rad, bottom), "o-",
                                     color=colours[fam], label=label)
                 handles.setdefault(label, line)
