@@ -349,10 +349,7 @@ def reference_step(q, lp, lv, o, n, kinds, dim, v_now, v_next):
     _np_stage(q, q, qs, 0.0, 1.0, lp, lv, o, [(1 - o, n[a] + 2 - o) for a in range(dim)], dim)
     _np_stage(qs, q.copy(), q, 0.5, 0.5, lp, lv, 1 - o, [(1, n[a] + 1) for a in range(dim)],
               dim)
-    for a in range(dim):
-        if kinds[a] != PERIODIC:
-            w = np.moveaxis(q, 3 - a, 1)
-            w[1 + a, 1], w[1 + a, n[a]] = v_next[2 * a], v_next[2 * a + 1]
+    _np_hold_walls(q, v_next, kinds, n, dim)
     return q
 
 
@@ -389,10 +386,7 @@ def reference_diffuse(q, nu, n, kinds, dim, wall_v):
     gd, here = grad_div(w)
     for a in range(dim):
         q[1 + a][here] = 0.5 * q[1 + a][here] + 0.5 * (w[1 + a][here] + nu * gd[a])
-    for a in range(dim):
-        if kinds[a] != PERIODIC:
-            wv = np.moveaxis(q, 3 - a, 1)
-            wv[1 + a, 1], wv[1 + a, n[a]] = wall_v[2 * a], wall_v[2 * a + 1]
+    _np_hold_walls(q, wall_v, kinds, n, dim)
     return q
 
 
@@ -403,6 +397,14 @@ def kernel_diffuse(q, nu, n, kinds, dim, wall_v):
     _diffuse(q, np.zeros_like(q), float(nu), np.array(list(n)[:dim] + pad, np.int64),
              np.array(list(kinds)[:dim] + pad, np.int64), dim, np.asarray(wall_v, np.float64))
     return q
+
+
+def _np_hold_walls(q, wall_v, kinds, n, dim):
+    """Set the wall-normal velocity on each rigid / piston wall node row to the wall's."""
+    for a in range(dim):
+        if kinds[a] != PERIODIC:
+            w = np.moveaxis(q, 3 - a, 1)            # a view: writes land in q
+            w[1 + a, 1], w[1 + a, n[a]] = wall_v[2 * a], wall_v[2 * a + 1]
 
 
 def _np_fill(q, wall_v, kinds, n, dim):
