@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ...errors import ConfigError
-from ..diagnostics import core_row
+from ..diagnostics import acoustic_energy
 from ...result import Result, RunWriter, Snapshot, probe_column
 from ..common import line_samples, plan_steps, progress_bar, raise_unstable, whole_cells
 from .boundary import treatment
@@ -280,17 +280,21 @@ def _snapshot(sysm, t, x, v, rho, u):
 
 
 def _diagnostics(sysm, t, step, x, v, rho, u, medium):
-    """The core columns over the fluid particles (`medium`: their mask, rho0 and K), then
+    """The core columns (acoustic energy and max |p| over the fluid particles, `medium`:
+    their mask, rho0 and K; max speed over all, as wall and piston particles move too), then
     SPH's conservation quantities over all particles."""
     m = sysm.parts.m
     fluid, rho0, K = medium
     p_fluid = (sysm.pressure(rho, u) - sysm.p0)[fluid]
-    row = core_row(t, step, p_fluid, v[fluid], m[fluid] / rho[fluid], rho0, K)
-    ke = 0.5 * np.sum(m * np.sum(v * v, axis=1))
+    speed2 = np.sum(v * v, axis=1)
+    row = {"t": float(t), "step": int(step),
+           "acoustic_energy": acoustic_energy(p_fluid, v[fluid], m[fluid] / rho[fluid], rho0, K),
+           "max_abs_p": float(np.max(np.abs(p_fluid))),
+           "max_speed": float(np.sqrt(np.max(speed2)))}
+    ke = 0.5 * np.sum(m * speed2)
     row |= {"mass": m.sum(), "kinetic_energy": ke,
-           "total_energy": ke + np.sum(m * u), "volume": np.sum(m / rho),
-           "max_speed": float(np.sqrt(np.max(np.sum(v * v, axis=1)))),
-           "min_rho": float(rho.min()), "max_rho": float(rho.max())}
+            "total_energy": ke + np.sum(m * u), "volume": np.sum(m / rho),
+            "min_rho": float(rho.min()), "max_rho": float(rho.max())}
     for d in range(x.shape[1]):
         row[f"momentum_{'xyz'[d]}"] = float(np.sum(m * v[:, d]))
     return row
