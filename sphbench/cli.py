@@ -16,7 +16,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__, methods, settings
-from .errors import ConfigError, Terminated, UnstableRunError
+from .errors import STARTING_INTERRUPTED, ConfigError, Terminated, UnstableRunError
 
 _RUN_FILES = ("meta.json", "probes.csv", "diagnostics.csv", "scene.json", "run.vtkhdf")
 
@@ -636,7 +636,7 @@ def main(argv=None):
     except SystemExit as exc:      # --help (0) or a usage error (2): return, do not exit
         return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
     except KeyboardInterrupt:
-        print("sphbench: interrupted while starting; nothing was run", file=sys.stderr)
+        print(STARTING_INTERRUPTED, file=sys.stderr)
         return 130
     args.argv = ["sphbench", *(sys.argv[1:] if argv is None else argv)]   # for provenance
     try:

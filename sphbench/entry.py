@@ -2,11 +2,13 @@
 seconds (importing numpy, pandas, numba and the CLI) ends in one line, not a traceback."""
 import sys
 
+from .errors import STARTING_INTERRUPTED
+
 
 def main(argv=None):
     try:
         from .cli import main as cli_main
     except KeyboardInterrupt:
-        print("sphbench: interrupted while starting; nothing was run", file=sys.stderr)
+        print(STARTING_INTERRUPTED, file=sys.stderr)
         return 130
     return cli_main(argv)

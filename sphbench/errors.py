@@ -1,6 +1,10 @@
 """Errors that reach the user: each names the file, the key, the value and what is allowed."""
 
 
+# Ctrl-C before a command started (entry.py while importing, cli.main while building the parser)
+STARTING_INTERRUPTED = "sphbench: interrupted while starting; nothing was run"
+
+
 class ConfigError(ValueError):
     """A scene, settings or study file (or a --set override) that cannot be used."""
 
